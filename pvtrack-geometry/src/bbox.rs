@@ -1,0 +1,144 @@
+use crate::{GeometryError, Isometry, Point, Vec3};
+
+/// An oriented 3D box: centre (the box's middle, not its bottom), size, and
+/// yaw about +z.
+///
+/// In the box's own (canonical) frame the box spans `[-l/2, l/2]` along x,
+/// `[-w/2, w/2]` along y and `[-h/2, h/2]` along z.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Box3 {
+    /// Centre of the box, metres.
+    pub center: [f32; 3],
+    /// Width (across the heading, box-frame y), metres.
+    pub w: f32,
+    /// Length (along the heading, box-frame x), metres.
+    pub l: f32,
+    /// Height (box-frame z), metres.
+    pub h: f32,
+    /// Heading, radians, about +z.
+    pub yaw: f32,
+}
+
+impl Box3 {
+    /// A box centred at `center` with width `w`, length `l`, height `h`, heading `yaw`.
+    pub const fn new(center: [f32; 3], w: f32, l: f32, h: f32, yaw: f32) -> Self {
+        Self {
+            center,
+            w,
+            l,
+            h,
+            yaw,
+        }
+    }
+
+    /// Centre as a vector.
+    pub fn center_vec(&self) -> Vec3 {
+        Vec3::new(self.center[0], self.center[1], self.center[2])
+    }
+
+    /// Checks that every field is finite and every dimension positive.
+    pub fn validate(&self) -> Result<(), GeometryError> {
+        let finite = self.center.iter().all(|c| c.is_finite())
+            && self.w.is_finite()
+            && self.l.is_finite()
+            && self.h.is_finite()
+            && self.yaw.is_finite();
+        if finite && self.w > 0.0 && self.l > 0.0 && self.h > 0.0 {
+            Ok(())
+        } else {
+            Err(GeometryError::InvalidBox)
+        }
+    }
+
+    /// The pose of the box: maps box-frame coordinates to the frame the box lives in.
+    pub fn pose(&self) -> Isometry {
+        Isometry::new(self.center_vec(), Vec3::z() * self.yaw)
+    }
+
+    /// Volume, cubic metres.
+    pub fn volume(&self) -> f32 {
+        self.w * self.l * self.h
+    }
+
+    /// The box grown by `scale` on every dimension, then by `offset` metres
+    /// on every dimension (Open3DSOT's `enlarge`: `size * scale + offset`).
+    pub fn enlarged(&self, scale: f32, offset: f32) -> Self {
+        Self {
+            w: self.w * scale + offset,
+            l: self.l * scale + offset,
+            h: self.h * scale + offset,
+            ..*self
+        }
+    }
+
+    /// The box moved by the rigid motion `t` (its centre moved, its yaw turned
+    /// by `t`'s rotation about +z; tilt out of the ground plane is dropped).
+    pub fn transformed(&self, t: &Isometry) -> Self {
+        let c = t.transform_point(&nalgebra::Point3::new(
+            self.center[0],
+            self.center[1],
+            self.center[2],
+        ));
+        let heading = t.rotation * Vec3::x();
+        let yaw = libm::atan2f(heading.y, heading.x) + self.yaw;
+        Self {
+            center: [c.x, c.y, c.z],
+            yaw: wrap_angle(yaw),
+            ..*self
+        }
+    }
+
+    /// This box expressed in the canonical frame of `reference`.
+    pub fn in_frame_of(&self, reference: &Box3) -> Self {
+        self.transformed(&reference.pose().inverse())
+    }
+
+    /// A point expressed in this box's canonical frame.
+    pub fn to_local(&self, p: &Point) -> Point {
+        p.transformed(&self.pose().inverse())
+    }
+
+    /// A point given in this box's canonical frame, moved back out.
+    pub fn from_local(&self, p: &Point) -> Point {
+        p.transformed(&self.pose())
+    }
+
+    /// The eight corners. Order: the four bottom corners counter-clockwise
+    /// seen from above, starting at (+l/2, +w/2), then the four top corners
+    /// in the same order.
+    pub fn corners(&self) -> [[f32; 3]; 8] {
+        let (s, c) = (libm::sinf(self.yaw), libm::cosf(self.yaw));
+        let (hl, hw, hh) = (self.l * 0.5, self.w * 0.5, self.h * 0.5);
+        let xy = [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)];
+        let mut out = [[0.0; 3]; 8];
+        for (i, (lx, ly)) in xy.iter().enumerate() {
+            let x = self.center[0] + c * lx - s * ly;
+            let y = self.center[1] + s * lx + c * ly;
+            out[i] = [x, y, self.center[2] - hh];
+            out[i + 4] = [x, y, self.center[2] + hh];
+        }
+        out
+    }
+
+    /// The four ground-plane (x, y) corners, counter-clockwise.
+    pub fn footprint(&self) -> [[f32; 2]; 4] {
+        let c = self.corners();
+        [
+            [c[0][0], c[0][1]],
+            [c[1][0], c[1][1]],
+            [c[2][0], c[2][1]],
+            [c[3][0], c[3][1]],
+        ]
+    }
+}
+
+/// An angle wrapped into (-π, π].
+pub fn wrap_angle(a: f32) -> f32 {
+    use core::f32::consts::PI;
+    let mut r = libm::fmodf(a + PI, 2.0 * PI);
+    if r < 0.0 {
+        r += 2.0 * PI;
+    }
+    r - PI
+}

@@ -1,0 +1,2 @@
+//! The `pvtrack` command line.
+fn main() {}

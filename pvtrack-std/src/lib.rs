@@ -1,0 +1,4 @@
+//! PVTrack on Linux: datasets, sensor drivers, link transports, evaluation.
+#![deny(missing_docs)]
+
+pub mod data_dir;
