@@ -21,6 +21,8 @@ pub enum GeometryError {
     NonFinite,
     /// A matrix that must be invertible was not.
     Singular,
+    /// A point or box corner lies on or behind the camera's image plane.
+    BehindCamera,
 }
 
 impl fmt::Display for GeometryError {
@@ -36,6 +38,7 @@ impl fmt::Display for GeometryError {
             Self::InvalidBox => f.write_str("box has a non-finite or non-positive dimension"),
             Self::NonFinite => f.write_str("value is NaN or infinite"),
             Self::Singular => f.write_str("matrix is not invertible"),
+            Self::BehindCamera => f.write_str("point is behind the camera"),
         }
     }
 }

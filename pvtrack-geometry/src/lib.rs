@@ -13,10 +13,12 @@
 #![deny(missing_docs)]
 
 mod bbox;
+mod camera;
 mod error;
 mod point;
 
 pub use bbox::{wrap_angle, Box3};
+pub use camera::{Calib, Projection, Rect};
 pub use error::GeometryError;
 pub use point::Point;
 
