@@ -104,6 +104,25 @@ impl Box3 {
         p.transformed(&self.pose())
     }
 
+    /// True when `p` lies inside this box grown by `scale` then `offset`
+    /// (see [`Box3::enlarged`]); faces count as inside. Non-finite points are
+    /// never inside.
+    pub fn contains(&self, p: &Point, scale: f32, offset: f32) -> bool {
+        let (s, c) = (libm::sinf(self.yaw), libm::cosf(self.yaw));
+        let (dx, dy, dz) = (
+            p.x - self.center[0],
+            p.y - self.center[1],
+            p.z - self.center[2],
+        );
+        // Rotate by -yaw into the box frame.
+        let lx = c * dx + s * dy;
+        let ly = -s * dx + c * dy;
+        let half = |d: f32| 0.5 * (d * scale + offset);
+        libm::fabsf(lx) <= half(self.l)
+            && libm::fabsf(ly) <= half(self.w)
+            && libm::fabsf(dz) <= half(self.h)
+    }
+
     /// The eight corners. Order: the four bottom corners counter-clockwise
     /// seen from above, starting at (+l/2, +w/2), then the four top corners
     /// in the same order.
