@@ -2,4 +2,13 @@
 #![cfg_attr(not(test), no_std)]
 #![deny(missing_docs)]
 
+pub mod anti_shake;
+pub mod baseline;
+pub mod config;
+mod error;
+mod frame;
+pub mod kalman;
 pub mod metrics;
+
+pub use error::TrackError;
+pub use frame::{Frame, ImageView, Odometry, SingleTracker, TrackOutput, TrackState};

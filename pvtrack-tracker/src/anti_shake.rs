@@ -1,0 +1,206 @@
+//! Anti-shake proposal compensation (the paper's Table I).
+//!
+//! Keeps the last [`HISTORY`] confident centres and responses. When the best
+//! response of a scan falls below `omega × mean(recent responses)`, the
+//! target is taken as missing: each further scan the search region around
+//! the last centre grows by `n·S + 2·size`, where `n` counts the missing scans
+//! and `S` is the distance the target covered over the history, until the
+//! response recovers — or, after `max_missing` scans, the target is Lost
+//! (the region then stops growing but the search goes on, so a person who
+//! reappears is found again).
+
+use pvtrack_geometry::{Box3, Isometry, Vec3};
+
+/// Scans of history kept (the paper's 10).
+pub const HISTORY: usize = 10;
+
+/// Tunables of the compensation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AntiShakeConfig {
+    /// Response threshold Ω, as a fraction of the mean recent response.
+    pub omega: f32,
+    /// Floor of the speed term S, metres. The paper writes `max{5, …}`
+    /// without a unit; read as decimetres this is 0.5 m, the only reading
+    /// that keeps the region human-scaled at 10 Hz.
+    pub min_speed: f32,
+    /// Missing scans after which the state is Lost.
+    pub max_missing: u32,
+    /// Largest region edge, metres: bounds the work and the false matches.
+    pub max_extent: f32,
+}
+
+impl Default for AntiShakeConfig {
+    fn default() -> Self {
+        Self { omega: 0.5, min_speed: 0.5, max_missing: 20, max_extent: 12.0 }
+    }
+}
+
+/// The compensation state.
+#[derive(Clone, Debug)]
+pub struct AntiShake {
+    config: AntiShakeConfig,
+    centers: [Vec3; HISTORY],
+    responses: [f32; HISTORY],
+    len: usize,
+    head: usize,
+    missing: u32,
+}
+
+impl AntiShake {
+    /// An empty history.
+    pub fn new(config: AntiShakeConfig) -> Self {
+        Self {
+            config,
+            centers: [Vec3::zeros(); HISTORY],
+            responses: [0.0; HISTORY],
+            len: 0,
+            head: 0,
+            missing: 0,
+        }
+    }
+
+    /// Forgets everything (a new target).
+    pub fn reset(&mut self) {
+        *self = Self::new(self.config);
+    }
+
+    /// Scans missed in a row so far (the paper's `n`).
+    pub fn missing(&self) -> u32 {
+        self.missing
+    }
+
+    /// Whether `missing` has passed the limit.
+    pub fn is_lost(&self) -> bool {
+        self.missing > self.config.max_missing
+    }
+
+    /// Whether `response` is strong enough to count as the target found.
+    /// With no history yet, any positive finite response is.
+    pub fn accepts(&self, response: f32) -> bool {
+        if !response.is_finite() || response <= 0.0 {
+            return false;
+        }
+        if self.len == 0 {
+            return true;
+        }
+        let mean = self.responses[..self.len].iter().sum::<f32>() / self.len as f32;
+        response >= self.config.omega * mean
+    }
+
+    /// Records a confident scan: the target's centre and response.
+    pub fn record_found(&mut self, center: Vec3, response: f32) {
+        self.centers[self.head] = center;
+        self.responses[self.head] = response;
+        self.head = (self.head + 1) % HISTORY;
+        self.len = (self.len + 1).min(HISTORY);
+        self.missing = 0;
+    }
+
+    /// Records a scan where the target was not found.
+    pub fn record_missing(&mut self) {
+        self.missing = self.missing.saturating_add(1);
+    }
+
+    /// Moves the stored centres into the current scan's frame (ego-motion).
+    pub fn transform(&mut self, t: &Isometry) {
+        for c in &mut self.centers[..self.len] {
+            *c = t.transform_point(&(*c).into()).coords;
+        }
+    }
+
+    /// The speed term S: the path length over the history, floored.
+    pub fn speed(&self) -> f32 {
+        let mut path = 0.0;
+        // Walk the ring from oldest to newest.
+        let start = (self.head + HISTORY - self.len) % HISTORY;
+        for k in 1..self.len {
+            let a = self.centers[(start + k - 1) % HISTORY];
+            let b = self.centers[(start + k) % HISTORY];
+            path += (b - a).norm();
+        }
+        path.max(self.config.min_speed)
+    }
+
+    /// The search box for the next scan while compensating: `last` (already
+    /// in the current frame) grown to `n·S + 2·size` on each axis, capped at
+    /// `max_extent`, and never smaller than `normal` (the ordinary region).
+    pub fn region(&self, last: &Box3, normal: &Box3) -> Box3 {
+        let grow = self.missing.min(self.config.max_missing) as f32 * self.speed();
+        let cap = self.config.max_extent;
+        let edge = |size: f32, normal: f32| (grow + 2.0 * size).max(normal).min(cap.max(normal));
+        Box3 {
+            w: edge(last.w, normal.w),
+            l: edge(last.l, normal.l),
+            h: edge(last.h, normal.h),
+            ..*last
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn person() -> Box3 {
+        Box3::new([5.0, 0.0, 0.0], 0.5, 0.8, 1.8, 0.0)
+    }
+
+    #[test]
+    fn first_response_is_accepted_then_threshold_applies() {
+        let mut a = AntiShake::new(AntiShakeConfig::default());
+        assert!(a.accepts(0.2));
+        a.record_found(Vec3::zeros(), 0.8);
+        a.record_found(Vec3::zeros(), 0.6);
+        // mean 0.7, Ω 0.5 → threshold 0.35
+        assert!(a.accepts(0.36));
+        assert!(!a.accepts(0.34));
+        assert!(!a.accepts(f32::NAN));
+        assert!(!a.accepts(0.0));
+    }
+
+    #[test]
+    fn speed_is_path_length_with_floor() {
+        let mut a = AntiShake::new(AntiShakeConfig::default());
+        assert_eq!(a.speed(), 0.5);
+        for i in 0..12 {
+            a.record_found(Vec3::new(0.2 * i as f32, 0.0, 0.0), 1.0);
+        }
+        // Ring holds the last 10 centres: 9 steps of 0.2 m.
+        assert!((a.speed() - 1.8).abs() < 1e-5, "{}", a.speed());
+    }
+
+    #[test]
+    fn region_grows_with_missing_scans_and_is_capped() {
+        let mut a = AntiShake::new(AntiShakeConfig::default());
+        for i in 0..10 {
+            a.record_found(Vec3::new(0.1 * i as f32, 0.0, 0.0), 1.0);
+        }
+        let normal = person().enlarged(1.25, 2.0);
+        let r0 = a.region(&person(), &normal);
+        assert_eq!(r0.w, normal.w); // n = 0: 2·w is smaller than the normal region
+        // S = 9 steps × 0.1 m = 0.9 m; the edge is n·S + 2·l = n·0.9 + 1.6,
+        // but never below the normal region's edge.
+        let expected = |n: u32| (n as f32 * 0.9 + 1.6).max(normal.l);
+        for n in 1..=6 {
+            a.record_missing();
+            let l = a.region(&person(), &normal).l;
+            assert!((l - expected(n)).abs() < 1e-5, "n = {n}: {l}");
+        }
+        assert!(a.region(&person(), &normal).l > normal.l, "region must outgrow the normal one");
+        for _ in 0..100 {
+            a.record_missing();
+        }
+        assert!(a.is_lost());
+        assert_eq!(a.region(&person(), &normal).l, 12.0);
+    }
+
+    #[test]
+    fn found_resets_missing() {
+        let mut a = AntiShake::new(AntiShakeConfig::default());
+        a.record_missing();
+        a.record_missing();
+        assert_eq!(a.missing(), 2);
+        a.record_found(Vec3::zeros(), 1.0);
+        assert_eq!(a.missing(), 0);
+    }
+}
