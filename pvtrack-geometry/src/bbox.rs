@@ -61,13 +61,18 @@ impl Box3 {
         self.w * self.l * self.h
     }
 
-    /// The box grown by `scale` on every dimension, then by `offset` metres
-    /// on every dimension (Open3DSOT's `enlarge`: `size * scale + offset`).
+    /// The box scaled by `scale` on every dimension, then pushed out by
+    /// `offset` metres on every face: each dimension becomes
+    /// `size * scale + 2 * offset`.
+    ///
+    /// This is Open3DSOT's crop region (`crop_pc_axis_aligned`: corners of
+    /// the scaled box, then `max + offset` / `min - offset`), so the search
+    /// region 1.25× + 2 m reaches 2 m past every face of the scaled box.
     pub fn enlarged(&self, scale: f32, offset: f32) -> Self {
         Self {
-            w: self.w * scale + offset,
-            l: self.l * scale + offset,
-            h: self.h * scale + offset,
+            w: self.w * scale + 2.0 * offset,
+            l: self.l * scale + 2.0 * offset,
+            h: self.h * scale + 2.0 * offset,
             ..*self
         }
     }
@@ -104,23 +109,12 @@ impl Box3 {
         p.transformed(&self.pose())
     }
 
-    /// True when `p` lies inside this box grown by `scale` then `offset`
-    /// (see [`Box3::enlarged`]); faces count as inside. Non-finite points are
-    /// never inside.
+    /// True when `p` lies inside this box scaled by `scale` and pushed out
+    /// by `offset` (see [`Box3::enlarged`]); faces count as inside.
+    /// Non-finite points are never inside.
     pub fn contains(&self, p: &Point, scale: f32, offset: f32) -> bool {
-        let (s, c) = (libm::sinf(self.yaw), libm::cosf(self.yaw));
-        let (dx, dy, dz) = (
-            p.x - self.center[0],
-            p.y - self.center[1],
-            p.z - self.center[2],
-        );
-        // Rotate by -yaw into the box frame.
-        let lx = c * dx + s * dy;
-        let ly = -s * dx + c * dy;
-        let half = |d: f32| 0.5 * (d * scale + offset);
-        libm::fabsf(lx) <= half(self.l)
-            && libm::fabsf(ly) <= half(self.w)
-            && libm::fabsf(dz) <= half(self.h)
+        let frame = Canonical::new(self, scale, offset);
+        frame.holds(frame.local(p))
     }
 
     /// The eight corners. Order: the four bottom corners counter-clockwise
@@ -152,12 +146,66 @@ impl Box3 {
     }
 }
 
-/// An angle wrapped into (-π, π].
+/// An angle wrapped into (-π, π]. Non-finite input gives NaN.
 pub fn wrap_angle(a: f32) -> f32 {
     use core::f32::consts::PI;
-    let mut r = libm::fmodf(a + PI, 2.0 * PI);
-    if r < 0.0 {
-        r += 2.0 * PI;
+    // π - a lands in [0, 2π) after the fmod, so the result lands in (-π, π].
+    let mut m = libm::fmodf(PI - a, 2.0 * PI);
+    if m < 0.0 {
+        m += 2.0 * PI;
     }
-    r - PI
+    let r = PI - m;
+    // `m += 2π` can round up to exactly 2π for a tiny negative `m`.
+    if r <= -PI {
+        PI
+    } else {
+        r
+    }
+}
+
+/// A box's world → canonical map with its sine and cosine computed once, and
+/// the half extents of the (possibly enlarged) box: the inner loop of every
+/// crop, shared with [`Box3::contains`] so both agree to the bit.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Canonical {
+    center: [f32; 3],
+    sin: f32,
+    cos: f32,
+    half: [f32; 3],
+}
+
+impl Canonical {
+    /// The frame of `b`, with bounds of `b.enlarged(scale, offset)`.
+    pub(crate) fn new(b: &Box3, scale: f32, offset: f32) -> Self {
+        let half = |d: f32| 0.5 * d * scale + offset;
+        Self {
+            center: b.center,
+            sin: libm::sinf(b.yaw),
+            cos: libm::cosf(b.yaw),
+            half: [half(b.l), half(b.w), half(b.h)],
+        }
+    }
+
+    /// `p` in the box's canonical frame (x along the heading).
+    pub(crate) fn local(&self, p: &Point) -> Point {
+        let (dx, dy, dz) = (
+            p.x - self.center[0],
+            p.y - self.center[1],
+            p.z - self.center[2],
+        );
+        // Rotate by -yaw.
+        Point::new(
+            self.cos * dx + self.sin * dy,
+            -self.sin * dx + self.cos * dy,
+            dz,
+            p.intensity,
+        )
+    }
+
+    /// True when a canonical-frame point lies within the bounds (faces included).
+    pub(crate) fn holds(&self, local: Point) -> bool {
+        libm::fabsf(local.x) <= self.half[0]
+            && libm::fabsf(local.y) <= self.half[1]
+            && libm::fabsf(local.z) <= self.half[2]
+    }
 }

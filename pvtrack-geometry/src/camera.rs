@@ -77,7 +77,9 @@ impl Calib {
         let cam = self.tr_velo_to_cam * Vector4::new(p.x, p.y, p.z, 1.0);
         let rect = self.r0_rect * cam;
         let uvw = self.p2 * Vector4::new(rect.x, rect.y, rect.z, 1.0);
-        if !(uvw.z > MIN_DEPTH) || !uvw.x.is_finite() || !uvw.y.is_finite() {
+        // Written so a NaN depth also counts as behind.
+        let in_front = uvw.z > MIN_DEPTH;
+        if !in_front || !uvw.x.is_finite() || !uvw.y.is_finite() {
             return Projection::BehindCamera;
         }
         Projection::InFront {

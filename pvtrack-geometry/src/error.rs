@@ -23,6 +23,14 @@ pub enum GeometryError {
     Singular,
     /// A point or box corner lies on or behind the camera's image plane.
     BehindCamera,
+    /// Two slices that must agree in length do not (for example a feature
+    /// table shorter than the indices into it need).
+    LengthMismatch {
+        /// Elements needed.
+        expected: usize,
+        /// Elements given.
+        actual: usize,
+    },
 }
 
 impl fmt::Display for GeometryError {
@@ -39,6 +47,9 @@ impl fmt::Display for GeometryError {
             Self::NonFinite => f.write_str("value is NaN or infinite"),
             Self::Singular => f.write_str("matrix is not invertible"),
             Self::BehindCamera => f.write_str("point is behind the camera"),
+            Self::LengthMismatch { expected, actual } => {
+                write!(f, "slice holds {actual} elements, {expected} expected")
+            }
         }
     }
 }

@@ -14,12 +14,18 @@
 
 mod bbox;
 mod camera;
+pub mod config;
+pub mod crop;
 mod error;
+pub mod iou;
+pub mod neighbors;
 mod point;
+pub mod sampling;
 
 pub use bbox::{wrap_angle, Box3};
 pub use camera::{Calib, Projection, Rect};
 pub use error::GeometryError;
+pub use iou::{center_distance, iou_3d, iou_bev};
 pub use point::Point;
 
 /// Rigid transform used throughout (rotation + translation, f32).

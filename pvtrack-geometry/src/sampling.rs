@@ -1,0 +1,192 @@
+//! Farthest point sampling (FPS) into a fixed-size index output.
+
+use crate::{GeometryError, Point};
+
+/// How [`farthest_point_sample`] filled its output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Sampled {
+    /// Every output index names a different input point.
+    Distinct,
+    /// The input had only `distinct` finite points, fewer than asked for:
+    /// those come first, in sampling order, then repeat in the same order
+    /// until the output is full.
+    Repeated {
+        /// Different points in the output.
+        distinct: usize,
+    },
+}
+
+/// Picks `out.len()` indices of `points` by farthest point sampling: each
+/// pick is the point whose squared distance to its nearest earlier pick is
+/// largest.
+///
+/// Deterministic: the first pick is the first finite point (index 0 for a
+/// clean cloud), and ties go to the lowest index. Non-finite points are never
+/// picked. Picked points are never picked again, so duplicated input points
+/// still give distinct indices as long as there are enough of them.
+///
+/// `min_distance` is scratch for the running minimum distance of each point,
+/// at least `points.len()` long; the whole thing is O(N·K) with no square
+/// roots.
+///
+/// Errors: [`GeometryError::OutputTooSmall`] when the scratch is shorter
+/// than `points`, [`GeometryError::EmptyInput`] when no point is finite.
+pub fn farthest_point_sample(
+    points: &[Point],
+    min_distance: &mut [f32],
+    out: &mut [usize],
+) -> Result<Sampled, GeometryError> {
+    let capacity = min_distance.len();
+    let scratch = min_distance
+        .get_mut(..points.len())
+        .ok_or(GeometryError::OutputTooSmall {
+            needed: points.len(),
+            capacity,
+        })?;
+    // +∞: not yet near any pick; −∞: never pick (non-finite or already picked).
+    let mut finite = 0;
+    let mut first = None;
+    for (i, (d, p)) in scratch.iter_mut().zip(points).enumerate() {
+        if p.is_finite() {
+            *d = f32::INFINITY;
+            finite += 1;
+            first.get_or_insert(i);
+        } else {
+            *d = f32::NEG_INFINITY;
+        }
+    }
+    let Some(first) = first else {
+        return Err(GeometryError::EmptyInput);
+    };
+    let picks = out.len().min(finite);
+    if picks == 0 {
+        return Ok(Sampled::Distinct);
+    }
+
+    out[0] = first;
+    scratch[first] = f32::NEG_INFINITY;
+    let mut last = points[first];
+    for slot in out.iter_mut().take(picks).skip(1) {
+        let (mut best, mut best_distance) = (0, f32::NEG_INFINITY);
+        for (i, (d, p)) in scratch.iter_mut().zip(points).enumerate() {
+            // NaN (non-finite point) and −∞ (excluded) both fail these tests.
+            let to_last = p.distance_squared(&last);
+            if to_last < *d {
+                *d = to_last;
+            }
+            if *d > best_distance {
+                best_distance = *d;
+                best = i;
+            }
+        }
+        *slot = best;
+        scratch[best] = f32::NEG_INFINITY;
+        last = points[best];
+    }
+
+    if picks == out.len() {
+        return Ok(Sampled::Distinct);
+    }
+    for i in picks..out.len() {
+        out[i] = out[i - picks];
+    }
+    Ok(Sampled::Repeated { distinct: picks })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(x: f32, y: f32) -> Point {
+        Point::new(x, y, 0.0, 0.0)
+    }
+
+    #[test]
+    fn picks_corners_of_a_line_then_middle() {
+        let cloud = [
+            p(0.0, 0.0),
+            p(1.0, 0.0),
+            p(2.0, 0.0),
+            p(3.0, 0.0),
+            p(4.0, 0.0),
+        ];
+        let mut scratch = [0.0; 5];
+        let mut out = [0; 3];
+        let r = farthest_point_sample(&cloud, &mut scratch, &mut out);
+        assert_eq!(r, Ok(Sampled::Distinct));
+        assert_eq!(out, [0, 4, 2]);
+    }
+
+    #[test]
+    fn ties_go_to_the_lowest_index() {
+        // A cross: 1..=4 are all 1 from the centre 0. After 0 the four tie
+        // (→ 1); then 2, 3 and 4 all sit at squared distance 1 from their
+        // nearest pick, the centre (→ 2).
+        let cloud = [
+            p(0.0, 0.0),
+            p(1.0, 0.0),
+            p(0.0, 1.0),
+            p(-1.0, 0.0),
+            p(0.0, -1.0),
+        ];
+        let mut scratch = [0.0; 5];
+        let mut out = [0; 3];
+        farthest_point_sample(&cloud, &mut scratch, &mut out).unwrap();
+        assert_eq!(out, [0, 1, 2]);
+    }
+
+    #[test]
+    fn skips_non_finite_and_starts_at_first_finite() {
+        let cloud = [
+            p(f32::NAN, 0.0),
+            p(0.0, 0.0),
+            p(f32::INFINITY, 0.0),
+            p(5.0, 0.0),
+        ];
+        let mut scratch = [0.0; 4];
+        let mut out = [0; 2];
+        farthest_point_sample(&cloud, &mut scratch, &mut out).unwrap();
+        assert_eq!(out, [1, 3]);
+    }
+
+    #[test]
+    fn fewer_points_than_asked_repeat_in_order() {
+        let cloud = [p(0.0, 0.0), p(1.0, 0.0), p(f32::NAN, 0.0)];
+        let mut scratch = [0.0; 3];
+        let mut out = [9; 5];
+        let r = farthest_point_sample(&cloud, &mut scratch, &mut out);
+        assert_eq!(r, Ok(Sampled::Repeated { distinct: 2 }));
+        assert_eq!(out, [0, 1, 0, 1, 0]);
+    }
+
+    #[test]
+    fn duplicates_still_give_distinct_indices() {
+        let cloud = [p(1.0, 1.0); 4];
+        let mut scratch = [0.0; 4];
+        let mut out = [0; 4];
+        farthest_point_sample(&cloud, &mut scratch, &mut out).unwrap();
+        assert_eq!(out, [0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn bad_buffers_and_empty_input_are_errors() {
+        let cloud = [p(0.0, 0.0); 3];
+        let mut out = [0; 2];
+        assert_eq!(
+            farthest_point_sample(&cloud, &mut [0.0; 2], &mut out),
+            Err(GeometryError::OutputTooSmall {
+                needed: 3,
+                capacity: 2
+            })
+        );
+        assert_eq!(
+            farthest_point_sample(&[], &mut [], &mut out),
+            Err(GeometryError::EmptyInput)
+        );
+        assert_eq!(
+            farthest_point_sample(&[p(f32::NAN, 0.0)], &mut [0.0], &mut out),
+            Err(GeometryError::EmptyInput)
+        );
+    }
+}
