@@ -2,3 +2,6 @@
 #![deny(missing_docs)]
 
 pub mod data_dir;
+pub mod demo;
+pub mod kitti;
+pub mod picture;

@@ -17,11 +17,19 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Tracklets and frames per category of a KITTI tracking folder (labels only).
+    KittiInfo(pvtrack_std::kitti::KittiInfoArgs),
+    /// Draw a real KITTI frame: points and boxes on the camera image, and a bird's-eye view.
+    Demo(pvtrack_std::demo::DemoArgs),
+}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result: Result<(), Box<dyn std::error::Error>> = match cli.command {};
+    let result: Result<(), Box<dyn std::error::Error>> = match cli.command {
+        Command::KittiInfo(args) => pvtrack_std::kitti::run_kitti_info(&args),
+        Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
