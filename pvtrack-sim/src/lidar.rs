@@ -1,0 +1,248 @@
+//! Spinning multi-beam LiDARs, ray-cast against a [`FrameScene`].
+
+use nalgebra::Rotation3;
+use pvtrack_geometry::{Point, Vec3};
+use rayon::prelude::*;
+
+use crate::rng::Rng;
+use crate::scene::{FrameScene, Owner};
+use crate::shapes::Ray;
+
+/// Azimuth bins of the broad phase (0.5° each).
+const SECTORS: usize = 720;
+
+/// A spinning LiDAR: one column of beams fired every `azimuth_step`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LidarModel {
+    /// Beam elevations, degrees, in firing order (ring order of the output).
+    pub elevations_deg: Vec<f32>,
+    /// Columns per revolution.
+    pub columns: u32,
+    /// Returns nearer than this (metres) are dropped (the vehicle's own body).
+    pub min_range: f32,
+    /// Returns farther than this (metres) are never seen.
+    pub max_range: f32,
+    /// Standard deviation of the range noise, metres.
+    pub range_sigma: f32,
+    /// Probability that a return is lost even on a good surface.
+    pub dropout: f32,
+}
+
+impl LidarModel {
+    /// Velodyne HDL-64E as mounted on KITTI's car: 32 upper beams from +2° to
+    /// −8.33° (1/3° apart) and 32 lower beams from −8.83° to −24.33° (½°
+    /// apart); 2083 columns per turn at 10 Hz (0.173°, close to the 0.18°
+    /// spacing measured in KITTI object scan 000000); ±2 cm range accuracy.
+    pub fn hdl64e() -> Self {
+        let upper = (0..32).map(|i| 2.0 - i as f32 * (10.33 / 31.0));
+        let lower = (0..32).map(|i| -8.83 - i as f32 * 0.5);
+        Self {
+            elevations_deg: upper.chain(lower).collect(),
+            columns: 2083,
+            min_range: 2.0,
+            max_range: 120.0,
+            range_sigma: 0.02,
+            dropout: 0.02,
+        }
+    }
+
+    /// Velodyne VLP-16: 16 beams from −15° to +15° (2° apart, in the VLP-16's
+    /// interleaved firing order), 0.2° azimuth at 10 Hz, ±3 cm.
+    pub fn vlp16() -> Self {
+        const ORDER: [f32; 16] = [
+            -15.0, 1.0, -13.0, 3.0, -11.0, 5.0, -9.0, 7.0, -7.0, 9.0, -5.0, 11.0, -3.0, 13.0, -1.0,
+            15.0,
+        ];
+        Self {
+            elevations_deg: ORDER.to_vec(),
+            columns: 1800,
+            min_range: 0.4,
+            max_range: 100.0,
+            range_sigma: 0.03,
+            dropout: 0.03,
+        }
+    }
+
+    /// Hesai Pandar QT64: 64 beams over −52.1° … +52.6° (denser near the
+    /// horizon), 600 columns per turn at 10 Hz (0.6°), ±3 cm, 0.1–20 m.
+    pub fn qt64() -> Self {
+        // Nonuniform like the QT64's table: 1.5° steps at the edges, ~1.1° near 0°.
+        let elevations = (0..64)
+            .map(|i| {
+                let u = (i as f32 / 63.0) * 2.0 - 1.0; // −1 … 1
+                52.35 * (0.62 * u + 0.38 * u * u * u) + 0.25
+            })
+            .rev()
+            .collect();
+        Self {
+            elevations_deg: elevations,
+            columns: 600,
+            min_range: 0.1,
+            max_range: 30.0,
+            range_sigma: 0.03,
+            dropout: 0.03,
+        }
+    }
+}
+
+/// One revolution's returns, in the sensor frame, with who each came from.
+#[derive(Clone, Debug, Default)]
+pub struct Scan {
+    /// The points (x, y, z, reflectance in [0, 1]).
+    pub points: Vec<Point>,
+    /// `owners[i]` is what `points[i]` hit.
+    pub owners: Vec<Owner>,
+}
+
+/// Where the sensor is and how it is tilted in the scene's frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Mount {
+    /// Sensor origin in the scene frame.
+    pub origin: Vec3,
+    /// Sensor axes → scene axes (identity for KITTI; roll/pitch shake for robots).
+    pub tilt: Rotation3<f32>,
+}
+
+impl Default for Mount {
+    fn default() -> Self {
+        Self {
+            origin: Vec3::zeros(),
+            tilt: Rotation3::identity(),
+        }
+    }
+}
+
+/// Per-sector lists of groups whose bounding sphere may meet a ray in that sector.
+fn sector_lists(scene: &FrameScene, origin: Vec3) -> Vec<Vec<u32>> {
+    let mut lists = vec![Vec::new(); SECTORS];
+    let width = core::f32::consts::TAU / SECTORS as f32;
+    for (i, g) in scene.groups.iter().enumerate() {
+        let c = g.center - origin;
+        let dxy = (c.x * c.x + c.y * c.y).sqrt();
+        if dxy <= g.radius + 1e-3 {
+            lists.iter_mut().for_each(|l| l.push(i as u32));
+            continue;
+        }
+        let az = c.y.atan2(c.x);
+        let half = (g.radius / dxy).asin();
+        let first = ((az - half) / width).floor() as i64;
+        let last = ((az + half) / width).floor() as i64;
+        for s in first..=last {
+            lists[s.rem_euclid(SECTORS as i64) as usize].push(i as u32);
+        }
+    }
+    lists
+}
+
+fn sector_of(dir: Vec3) -> usize {
+    let az = dir.y.atan2(dir.x);
+    let s = (az / (core::f32::consts::TAU / SECTORS as f32)).floor() as i64;
+    s.rem_euclid(SECTORS as i64) as usize
+}
+
+/// Casts one revolution of `model` from `mount` into `scene`.
+///
+/// `keys` fix the noise (seed, frame, …): the same keys give the same scan.
+/// Points come column by column, beams in `model`'s order within a column.
+pub fn scan(model: &LidarModel, scene: &FrameScene, mount: &Mount, keys: &[u64]) -> Scan {
+    let lists = sector_lists(scene, mount.origin);
+    let base = crate::rng::hash(keys);
+    let beams: Vec<(f32, f32)> = model
+        .elevations_deg
+        .iter()
+        .map(|e| e.to_radians().sin_cos())
+        .collect();
+    let columns: Vec<Vec<(Point, Owner)>> = (0..model.columns)
+        .into_par_iter()
+        .map(|col| {
+            let az = col as f32 * core::f32::consts::TAU / model.columns as f32;
+            let (saz, caz) = az.sin_cos();
+            let mut out = Vec::with_capacity(beams.len());
+            for (ring, &(sel, cel)) in beams.iter().enumerate() {
+                let local = Vec3::new(cel * caz, cel * saz, sel);
+                let ray = Ray {
+                    origin: mount.origin,
+                    dir: mount.tilt * local,
+                };
+                let Some(hit) = scene.cast(&ray, &lists[sector_of(ray.dir)], model.max_range)
+                else {
+                    continue;
+                };
+                let mut rng = Rng::new(&[base, col as u64, ring as u64]);
+                let cos_in = (-hit.normal.dot(&ray.dir)).clamp(0.0, 1.0);
+                // Dark, grazing or far surfaces lose more returns.
+                let weak =
+                    (1.0 - hit.material.reflectance).powi(3) * 0.25 * (hit.t / model.max_range)
+                        + 0.25 * (1.0 - cos_in).powi(8);
+                if rng.chance(model.dropout + weak) {
+                    continue;
+                }
+                let range = hit.t + model.range_sigma * rng.normal();
+                if range < model.min_range {
+                    continue;
+                }
+                let reflect =
+                    hit.material.reflectance * (0.45 + 0.55 * cos_in) * (1.0 + 0.1 * rng.normal());
+                // KITTI stores reflectance in steps of 0.01.
+                let intensity = (reflect.clamp(0.0, 1.0) * 100.0).round() / 100.0;
+                let p = local * range;
+                out.push((Point::new(p.x, p.y, p.z, intensity), hit.owner));
+            }
+            out
+        })
+        .collect();
+    let mut result = Scan::default();
+    for (p, o) in columns.into_iter().flatten() {
+        result.points.push(p);
+        result.owners.push(o);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Ground;
+    use crate::shapes::{Material, Pose2};
+
+    fn flat_scene() -> FrameScene {
+        let ground = Ground {
+            z0: -1.73,
+            gx: 0.0,
+            gy: 0.0,
+            sensor_to_world: Pose2::default(),
+            roughness: 0.02,
+            seed: 3,
+            material: Material::rgb(80, 80, 80, 0.25),
+        };
+        FrameScene::new(ground, Vec3::z())
+    }
+
+    #[test]
+    fn hdl64e_beams_span_kittis_field_of_view() {
+        let m = LidarModel::hdl64e();
+        assert_eq!(m.elevations_deg.len(), 64);
+        let max = m.elevations_deg.iter().cloned().fold(f32::MIN, f32::max);
+        let min = m.elevations_deg.iter().cloned().fold(f32::MAX, f32::min);
+        assert!((max - 2.0).abs() < 1e-3 && (min + 24.33).abs() < 1e-2);
+        assert_eq!(LidarModel::vlp16().elevations_deg.len(), 16);
+        assert_eq!(LidarModel::qt64().elevations_deg.len(), 64);
+    }
+
+    #[test]
+    fn ground_returns_lie_on_the_ground_and_repeat_exactly() {
+        let scene = flat_scene();
+        let m = LidarModel::hdl64e();
+        let a = scan(&m, &scene, &Mount::default(), &[1, 2]);
+        // Only the downward beams can hit a ground 1.73 m below.
+        assert!(a.points.len() > 40_000, "{}", a.points.len());
+        for p in &a.points {
+            assert!((p.z + 1.73).abs() < 0.2, "{p:?}");
+            assert!((0.0..=1.0).contains(&p.intensity));
+        }
+        let b = scan(&m, &scene, &Mount::default(), &[1, 2]);
+        assert_eq!(a.points, b.points);
+        let c = scan(&m, &scene, &Mount::default(), &[1, 3]);
+        assert_ne!(a.points, c.points);
+    }
+}

@@ -1,0 +1,283 @@
+//! KITTI re-simulation: real tracking labels re-sensed by a simulated
+//! HDL-64E and left colour camera, over a generated static world.
+
+use std::collections::HashMap;
+
+use image::RgbImage;
+use pvtrack_geometry::{Box3, Calib, Vec3};
+
+use crate::actors::{object_solids, Gait, ObjectClass};
+use crate::camera::{self, Exposure, PinholeCamera};
+use crate::ego::{self, Sighting};
+use crate::lidar::{self, LidarModel, Mount, Scan};
+use crate::rng::Rng;
+use crate::scene::{FrameScene, Ground, Owner};
+use crate::shapes::{Material, Pose2};
+use crate::world::{self, GroundField, KeepClear, World, WorldStyle, KITTI_MOUNT_HEIGHT};
+use crate::SimError;
+
+/// KITTI's frame period, seconds.
+pub const FRAME_PERIOD: f32 = 0.1;
+/// KITTI's colour image size.
+pub const KITTI_IMAGE_SIZE: (u32, u32) = (1242, 375);
+
+/// One labelled object in one frame, its box in the LiDAR frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LabelledObject {
+    /// Track id (stable over the sequence).
+    pub track_id: i32,
+    /// Class.
+    pub class: ObjectClass,
+    /// Box in the LiDAR frame (centre at the box's middle).
+    pub bbox: Box3,
+}
+
+/// A KITTI tracking scene as the simulator needs it.
+#[derive(Clone, Debug)]
+pub struct SceneInput {
+    /// The scene's calibration.
+    pub calib: Calib,
+    /// `frames[k]` lists the objects labelled in frame k (may be empty).
+    pub frames: Vec<Vec<LabelledObject>>,
+}
+
+/// One simulated frame.
+#[derive(Clone, Debug)]
+pub struct SimFrame {
+    /// The LiDAR revolution, in the LiDAR frame.
+    pub scan: Scan,
+    /// The left colour image.
+    pub image: RgbImage,
+}
+
+/// A prepared re-simulation of one scene.
+#[derive(Clone, Debug)]
+pub struct KittiResim {
+    seed: u64,
+    camera: PinholeCamera,
+    lidar: LidarModel,
+    frames: Vec<Vec<LabelledObject>>,
+    gaits: Vec<Vec<Gait>>,
+    poses: Vec<Pose2>,
+    ground: GroundField,
+    world: World,
+    sun: Vec3,
+}
+
+impl KittiResim {
+    /// Prepares `input` under `seed`: ego-motion, gaits, ground and world.
+    pub fn new(input: SceneInput, seed: u64) -> Result<Self, SimError> {
+        for (frame, objects) in input.frames.iter().enumerate() {
+            for o in objects {
+                o.bbox.validate().map_err(|_| SimError::InvalidBox {
+                    frame,
+                    track_id: o.track_id,
+                })?;
+            }
+        }
+        let (w, h) = KITTI_IMAGE_SIZE;
+        let camera =
+            PinholeCamera::from_kitti(&input.calib, w, h).map_err(|_| SimError::BadCalibration)?;
+        let sightings: Vec<Vec<Sighting>> = input
+            .frames
+            .iter()
+            .map(|objs| {
+                objs.iter()
+                    .map(|o| Sighting {
+                        track_id: o.track_id,
+                        class: o.class,
+                        center: o.bbox.center_vec(),
+                        yaw: o.bbox.yaw,
+                    })
+                    .collect()
+            })
+            .collect();
+        let poses = ego::estimate(&sightings);
+        let gaits = gaits(&input.frames, &poses, seed);
+        let (ground, clear) = ground_and_clearance(&input.frames, &poses);
+        let world = world::build(seed, &poses, &ground, &clear, &WorldStyle::STREET);
+        let mut rng = Rng::new(&[seed, 0x5B7]);
+        let (sun_az, sun_el) = (rng.range(0.0, core::f32::consts::TAU), rng.range(0.5, 1.0));
+        let sun = Vec3::new(
+            sun_el.cos() * sun_az.cos(),
+            sun_el.cos() * sun_az.sin(),
+            sun_el.sin(),
+        );
+        Ok(Self {
+            seed,
+            camera,
+            lidar: LidarModel::hdl64e(),
+            frames: input.frames,
+            gaits,
+            poses,
+            ground,
+            world,
+            sun,
+        })
+    }
+
+    /// Number of frames.
+    pub fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// The estimated pose of frame `k`'s LiDAR in the world (frame 0's LiDAR frame).
+    pub fn ego_pose(&self, k: usize) -> Option<Pose2> {
+        self.poses.get(k).copied()
+    }
+
+    /// The camera (in the LiDAR frame).
+    pub fn camera(&self) -> &PinholeCamera {
+        &self.camera
+    }
+
+    /// The static world pieces (world frame).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The labelled objects of frame `k`.
+    pub fn objects(&self, k: usize) -> &[LabelledObject] {
+        self.frames.get(k).map_or(&[], |v| v.as_slice())
+    }
+
+    /// Frame `k`'s scene in its LiDAR frame (empty of objects past the end).
+    pub fn frame_scene(&self, k: usize) -> FrameScene {
+        let pose = self.poses.get(k).copied().unwrap_or_default();
+        let (z0, gx, gy) = self.ground.local_plane(&pose);
+        let ground = Ground {
+            z0,
+            gx,
+            gy,
+            sensor_to_world: pose,
+            roughness: 0.025,
+            seed: self.seed ^ 0x0612_017D,
+            material: Material::rgb(105, 105, 108, 0.22),
+        };
+        let to_sensor = pose.inverse();
+        let mut scene = FrameScene::new(ground, to_sensor.rotate(self.sun));
+        for (o, gait) in self
+            .objects(k)
+            .iter()
+            .zip(self.gaits.get(k).into_iter().flatten())
+        {
+            let solids = object_solids(o.class, &o.bbox, *gait, self.seed, o.track_id);
+            scene.push_group(Owner::Track(o.track_id), &solids);
+        }
+        let reach = self.lidar.max_range;
+        for piece in &self.world.pieces {
+            let d = (piece.center.xy() - Vec3::new(pose.x, pose.y, 0.0).xy()).norm();
+            if d - piece.radius > reach {
+                continue;
+            }
+            let local: Vec<_> = piece
+                .primitives
+                .iter()
+                .map(|p| p.transformed(&to_sensor))
+                .collect();
+            scene.push_group(Owner::World, &local);
+        }
+        scene
+    }
+
+    /// Simulates frame `k`: LiDAR revolution and camera image.
+    pub fn render(&self, k: usize) -> SimFrame {
+        let scene = self.frame_scene(k);
+        let scan = lidar::scan(
+            &self.lidar,
+            &scene,
+            &Mount::default(),
+            &[self.seed, k as u64, 1],
+        );
+        let image = camera::render(
+            &self.camera,
+            &scene,
+            &Exposure::DAY,
+            &[self.seed, k as u64, 2],
+        );
+        SimFrame { scan, image }
+    }
+}
+
+/// Per frame and object, the gait: speed from the world-frame track (±3 frames), phase integrated.
+fn gaits(frames: &[Vec<LabelledObject>], poses: &[Pose2], seed: u64) -> Vec<Vec<Gait>> {
+    let mut tracks: HashMap<i32, Vec<(usize, Vec3)>> = HashMap::new();
+    for (k, objs) in frames.iter().enumerate() {
+        for o in objs {
+            tracks
+                .entry(o.track_id)
+                .or_default()
+                .push((k, poses[k].apply(o.bbox.center_vec())));
+        }
+    }
+    let mut per_track: HashMap<i32, HashMap<usize, (f32, f32)>> = HashMap::new();
+    for (&id, seen) in &tracks {
+        let mut phase_at = HashMap::new();
+        let mut distance = Rng::new(&[seed, 0x6A17, id as u64]).range(0.0, 10.0);
+        for j in 0..seen.len() {
+            let (a, b) = (j.saturating_sub(3), (j + 3).min(seen.len() - 1));
+            let dt = (seen[b].0 - seen[a].0) as f32 * FRAME_PERIOD;
+            let speed = if dt > 0.0 {
+                (seen[b].1 - seen[a].1).xy().norm() / dt
+            } else {
+                0.0
+            };
+            if j > 0 {
+                let gap = (seen[j].0 - seen[j - 1].0) as f32 * FRAME_PERIOD;
+                distance += speed * gap;
+            }
+            phase_at.insert(seen[j].0, (speed, distance));
+        }
+        per_track.insert(id, phase_at);
+    }
+    frames
+        .iter()
+        .enumerate()
+        .map(|(k, objs)| {
+            objs.iter()
+                .map(|o| {
+                    let (speed, distance) = per_track[&o.track_id][&k];
+                    let cycle = if o.class == ObjectClass::Cyclist {
+                        2.2
+                    } else {
+                        Gait::cycle_length(o.bbox.h)
+                    };
+                    Gait {
+                        phase: (distance / cycle).fract() * core::f32::consts::TAU,
+                        swing: Gait::swing_for_speed(speed),
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The ground field (through object bottoms and the road under the car) and
+/// what the world must leave free (objects, sight lines to them, the road).
+fn ground_and_clearance(
+    frames: &[Vec<LabelledObject>],
+    poses: &[Pose2],
+) -> (GroundField, KeepClear) {
+    let mut samples = Vec::new();
+    let mut clear = KeepClear::default();
+    for (k, (objs, pose)) in frames.iter().zip(poses).enumerate() {
+        clear.add_disc(pose.x, pose.y, 3.5);
+        if k % 5 == 0 {
+            samples.push((pose.x, pose.y, -KITTI_MOUNT_HEIGHT));
+        }
+        for o in objs {
+            let c = pose.apply(o.bbox.center_vec());
+            let footprint = 0.5 * (o.bbox.l.hypot(o.bbox.w)) + 0.6;
+            if k % 2 == 0 {
+                clear.add_disc(c.x, c.y, footprint);
+            }
+            if k % 5 == 0 {
+                samples.push((c.x, c.y, c.z - 0.5 * o.bbox.h));
+                if o.bbox.center_vec().xy().norm() < 60.0 {
+                    clear.add_segment(pose.x, pose.y, c.x, c.y);
+                }
+            }
+        }
+    }
+    (GroundField::new(&samples, -KITTI_MOUNT_HEIGHT), clear)
+}
