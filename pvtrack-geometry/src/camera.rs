@@ -19,6 +19,7 @@ pub struct Calib {
 
 /// Where a LiDAR point lands in the image.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Projection {
     /// In front of the camera, at pixel (u, v), `depth` metres along the optical axis.
     /// The pixel may still be outside the image bounds.
@@ -36,6 +37,7 @@ pub enum Projection {
 
 /// A 2D pixel rectangle (left, top, right, bottom), as KITTI's `bbox` columns.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Rect {
     /// Left edge, pixels.
     pub left: f32,
