@@ -29,9 +29,19 @@ pub struct AntiShakeConfig {
     pub max_extent: f32,
 }
 
+impl AntiShakeConfig {
+    /// The defaults, usable in a `static`.
+    pub const DEFAULT: Self = Self {
+        omega: 0.5,
+        min_speed: 0.5,
+        max_missing: 20,
+        max_extent: 12.0,
+    };
+}
+
 impl Default for AntiShakeConfig {
     fn default() -> Self {
-        Self { omega: 0.5, min_speed: 0.5, max_missing: 20, max_extent: 12.0 }
+        Self::DEFAULT
     }
 }
 
@@ -48,10 +58,10 @@ pub struct AntiShake {
 
 impl AntiShake {
     /// An empty history.
-    pub fn new(config: AntiShakeConfig) -> Self {
+    pub const fn new(config: AntiShakeConfig) -> Self {
         Self {
             config,
-            centers: [Vec3::zeros(); HISTORY],
+            centers: [Vec3::new(0.0, 0.0, 0.0); HISTORY],
             responses: [0.0; HISTORY],
             len: 0,
             head: 0,
@@ -178,15 +188,18 @@ mod tests {
         let normal = person().enlarged(1.25, 2.0);
         let r0 = a.region(&person(), &normal);
         assert_eq!(r0.w, normal.w); // n = 0: 2·w is smaller than the normal region
-        // S = 9 steps × 0.1 m = 0.9 m; the edge is n·S + 2·l = n·0.9 + 1.6,
-        // but never below the normal region's edge.
+                                    // S = 9 steps × 0.1 m = 0.9 m; the edge is n·S + 2·l = n·0.9 + 1.6,
+                                    // but never below the normal region's edge.
         let expected = |n: u32| (n as f32 * 0.9 + 1.6).max(normal.l);
         for n in 1..=6 {
             a.record_missing();
             let l = a.region(&person(), &normal).l;
             assert!((l - expected(n)).abs() < 1e-5, "n = {n}: {l}");
         }
-        assert!(a.region(&person(), &normal).l > normal.l, "region must outgrow the normal one");
+        assert!(
+            a.region(&person(), &normal).l > normal.l,
+            "region must outgrow the normal one"
+        );
         for _ in 0..100 {
             a.record_missing();
         }

@@ -6,10 +6,14 @@
 //! the anti-shake compensation and the state machine with the network
 //! tracker, so the two differ only in how they find the person.
 
+use pvtrack_geometry::crop::{points_in_box, resample};
 use pvtrack_geometry::{wrap_angle, Box3, Point, Vec3};
 
 use crate::anti_shake::{AntiShake, AntiShakeConfig};
-use crate::config::{BASELINE_REGION_POINTS, DEFAULT_SCAN_PERIOD, MAX_SCAN_GAP, SEARCH_OFFSET, SEARCH_SCALE};
+use crate::config::{
+    BASELINE_CROP_POINTS, BASELINE_REGION_POINTS, DEFAULT_SCAN_PERIOD, MAX_SCAN_GAP, SEARCH_OFFSET,
+    SEARCH_SCALE,
+};
 use crate::kalman::{ConstantVelocity, KalmanConfig};
 use crate::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState};
 
@@ -34,17 +38,22 @@ pub struct BaselineConfig {
     pub anti_shake: AntiShakeConfig,
 }
 
+impl BaselineConfig {
+    /// The defaults, usable in a `static`.
+    pub const DEFAULT: Self = Self {
+        cluster_radius: 0.3,
+        min_cluster_points: 3,
+        ground_clearance: 0.2,
+        max_person_extent: 1.5,
+        gate: 0.5,
+        kalman: KalmanConfig::DEFAULT,
+        anti_shake: AntiShakeConfig::DEFAULT,
+    };
+}
+
 impl Default for BaselineConfig {
     fn default() -> Self {
-        Self {
-            cluster_radius: 0.3,
-            min_cluster_points: 3,
-            ground_clearance: 0.2,
-            max_person_extent: 1.5,
-            gate: 0.5,
-            kalman: KalmanConfig::default(),
-            anti_shake: AntiShakeConfig::default(),
-        }
+        Self::DEFAULT
     }
 }
 
@@ -57,11 +66,15 @@ struct Cluster {
 }
 
 /// Clustering + nearest association + Kalman filter. All buffers are inline
-/// (about 40 KiB): keep it in a `static` or a long-lived struct on firmware.
+/// (about 80 KiB): keep it in a `static` or a long-lived struct on firmware.
+///
+/// The region is resampled to exactly [`BASELINE_REGION_POINTS`] before
+/// clustering, so the clustering's O(N²) work is the same every scan.
 pub struct BaselineTracker {
     config: BaselineConfig,
     state: Option<Tracked>,
     anti_shake: AntiShake,
+    crop: [Point; BASELINE_CROP_POINTS],
     region: [Point; BASELINE_REGION_POINTS],
     labels: [u16; BASELINE_REGION_POINTS],
     queue: [u16; BASELINE_REGION_POINTS],
@@ -78,33 +91,34 @@ struct Tracked {
 }
 
 impl BaselineTracker {
-    /// A tracker with the given settings; call [`SingleTracker::init`] before `update`.
-    pub fn new(config: BaselineConfig) -> Self {
+    /// A tracker with the given settings; call [`SingleTracker::init`] before
+    /// `update`. `const`, so firmware can place it in a `static`.
+    pub const fn new(config: BaselineConfig) -> Self {
         Self {
             config,
             state: None,
             anti_shake: AntiShake::new(config.anti_shake),
-            region: [Point::default(); BASELINE_REGION_POINTS],
+            crop: [Point::new(0.0, 0.0, 0.0, 0.0); BASELINE_CROP_POINTS],
+            region: [Point::new(0.0, 0.0, 0.0, 0.0); BASELINE_REGION_POINTS],
             labels: [NONE; BASELINE_REGION_POINTS],
             queue: [0; BASELINE_REGION_POINTS],
         }
     }
 
-    /// Copies the finite, above-ground points of `frame` inside `region` into
-    /// the region buffer, thinning by an even stride if there are too many.
+    /// Crops the above-ground points of `points` inside `region` and
+    /// resamples them to exactly [`BASELINE_REGION_POINTS`] in the region
+    /// buffer. Answers how many distinct points that drew from (0: none).
     fn gather(&mut self, points: &[Point], region: &Box3, floor: f32) -> usize {
-        let keep = |p: &Point| p.is_finite() && p.z >= floor && region.contains(p, 1.0, 0.0);
-        let total = points.iter().filter(|p| keep(p)).count();
-        let stride = total.div_ceil(BASELINE_REGION_POINTS).max(1);
-        let mut n = 0;
-        for p in points.iter().filter(|p| keep(p)).step_by(stride) {
-            if n == BASELINE_REGION_POINTS {
-                break;
+        let cropped = points_in_box(points, region, 1.0, 0.0, &mut self.crop).written;
+        let mut kept = 0;
+        for i in 0..cropped {
+            if self.crop[i].z >= floor {
+                self.crop[kept] = self.crop[i];
+                kept += 1;
             }
-            self.region[n] = *p;
-            n += 1;
         }
-        n
+        resample(&self.crop[..kept], &mut self.region)
+            .map_or(0, |distinct| distinct.min(BASELINE_REGION_POINTS))
     }
 
     /// Labels the first `n` region points by Euclidean clustering and calls
@@ -139,7 +153,11 @@ impl BaselineTracker {
             }
             let count = tail;
             let extent_xy = (max[0] - min[0]).max(max[1] - min[1]);
-            visit(Cluster { count, centroid: sum / count as f32, extent_xy });
+            visit(Cluster {
+                count,
+                centroid: sum / count as f32,
+                extent_xy,
+            });
             next_label = next_label.saturating_add(1);
         }
     }
@@ -150,12 +168,13 @@ impl SingleTracker for BaselineTracker {
         target.validate().map_err(|_| TrackError::InvalidBox)?;
         self.anti_shake.reset();
         let floor = target.center[2] - 0.5 * target.h + self.config.ground_clearance;
-        let n = self.gather(frame.points, &target, floor);
-        let mut sum = 0.0;
-        for p in &self.region[..n] {
-            sum += p.z;
-        }
-        let z_offset = if n > 0 { target.center[2] - sum / n as f32 } else { 0.0 };
+        let distinct = self.gather(frame.points, &target, floor);
+        let mean_z = self.region.iter().map(|p| p.z).sum::<f32>() / BASELINE_REGION_POINTS as f32;
+        let z_offset = if distinct > 0 {
+            target.center[2] - mean_z
+        } else {
+            0.0
+        };
         self.state = Some(Tracked {
             kf: ConstantVelocity::new(self.config.kalman, target.center[0], target.center[1]),
             bbox: target,
@@ -169,7 +188,11 @@ impl SingleTracker for BaselineTracker {
         let Some(mut t) = self.state else {
             // Not initialised: nothing to track.
             let empty = Box3::new([0.0; 3], 0.1, 0.1, 0.1, 0.0);
-            return TrackOutput { bbox: empty, confidence: 0.0, state: TrackState::Lost };
+            return TrackOutput {
+                bbox: empty,
+                confidence: 0.0,
+                state: TrackState::Lost,
+            };
         };
         let dt = scan_interval(t.last_time_us, frame.timestamp_us);
         t.last_time_us = frame.timestamp_us;
@@ -181,23 +204,43 @@ impl SingleTracker for BaselineTracker {
         }
         t.kf.predict(dt);
         let (px, py) = t.kf.position();
-        let predicted = Box3 { center: [px, py, t.bbox.center[2]], ..t.bbox };
+        let predicted = Box3 {
+            center: [px, py, t.bbox.center[2]],
+            ..t.bbox
+        };
         let normal = predicted.enlarged(SEARCH_SCALE, SEARCH_OFFSET);
-        let region = if self.anti_shake.missing() > 0 { self.anti_shake.region(&predicted, &normal) } else { normal };
+        let region = if self.anti_shake.missing() > 0 {
+            self.anti_shake.region(&predicted, &normal)
+        } else {
+            normal
+        };
         let floor = predicted.center[2] - 0.5 * predicted.h + self.config.ground_clearance;
-        let n = self.gather(frame.points, &region, floor);
+        let distinct = self.gather(frame.points, &region, floor);
+        // Resampling repeats points when the region has few: scale cluster
+        // sizes back to distinct points.
+        let per_sample = distinct as f32 / BASELINE_REGION_POINTS as f32;
+        let n = if distinct > 0 {
+            BASELINE_REGION_POINTS
+        } else {
+            0
+        };
 
         // Association: the person-sized cluster with the best response.
-        let sigma = self.config.gate + 0.5 * self.anti_shake.missing() as f32 * self.anti_shake.speed();
-        let (min_points, max_extent) = (self.config.min_cluster_points, self.config.max_person_extent);
+        let sigma =
+            self.config.gate + 0.5 * self.anti_shake.missing() as f32 * self.anti_shake.speed();
+        let (min_points, max_extent) = (
+            self.config.min_cluster_points,
+            self.config.max_person_extent,
+        );
         let mut best: Option<(f32, Cluster)> = None;
         self.cluster(n, |c| {
-            if c.count < min_points || c.extent_xy > max_extent {
+            let points = c.count as f32 * per_sample;
+            if points < min_points as f32 || c.extent_xy > max_extent {
                 return;
             }
             let (dx, dy) = (c.centroid.x - px, c.centroid.y - py);
             let d2 = dx * dx + dy * dy;
-            let support = c.count as f32 / (c.count as f32 + 10.0);
+            let support = points / (points + 10.0);
             let response = support * libm::expf(-d2 / (2.0 * sigma * sigma));
             if best.is_none_or(|(r, _)| response > r) {
                 best = Some((response, c));
@@ -218,15 +261,31 @@ impl SingleTracker for BaselineTracker {
                 } else {
                     t.bbox.yaw
                 };
-                t.bbox = Box3 { center: [x, y, z], yaw, ..t.bbox };
-                TrackOutput { bbox: t.bbox, confidence: response.clamp(0.0, 1.0), state: TrackState::Tracking }
+                t.bbox = Box3 {
+                    center: [x, y, z],
+                    yaw,
+                    ..t.bbox
+                };
+                TrackOutput {
+                    bbox: t.bbox,
+                    confidence: response.clamp(0.0, 1.0),
+                    state: TrackState::Tracking,
+                }
             }
             other => {
                 self.anti_shake.record_missing();
                 t.bbox = predicted;
-                let state = if self.anti_shake.is_lost() { TrackState::Lost } else { TrackState::Compensating };
+                let state = if self.anti_shake.is_lost() {
+                    TrackState::Lost
+                } else {
+                    TrackState::Compensating
+                };
                 let confidence = other.map_or(0.0, |(r, _)| r.clamp(0.0, 1.0));
-                TrackOutput { bbox: t.bbox, confidence, state }
+                TrackOutput {
+                    bbox: t.bbox,
+                    confidence,
+                    state,
+                }
             }
         };
         self.state = Some(t);

@@ -3,14 +3,13 @@
 //! Every buffer in the tracker is sized from these at compile time, so its
 //! memory is fixed and its loops have fixed bounds.
 
-/// Most points the baseline keeps from one search region; more are thinned
-/// by an even stride so the work per scan stays bounded.
-pub const BASELINE_REGION_POINTS: usize = 2048;
+/// Most points the baseline crops from one search region (first ones kept).
+pub const BASELINE_CROP_POINTS: usize = 4096;
+/// Points the baseline resamples its region to before clustering: a fixed
+/// count, so the clustering costs the same every scan.
+pub const BASELINE_REGION_POINTS: usize = 512;
 
-/// Search region around the reference box: size × scale + offset (Open3DSOT's pedestrian setting).
-pub const SEARCH_SCALE: f32 = 1.25;
-/// See [`SEARCH_SCALE`]; metres.
-pub const SEARCH_OFFSET: f32 = 2.0;
+pub use pvtrack_geometry::config::{SEARCH_OFFSET, SEARCH_SCALE};
 
 /// Scan period assumed when timestamps do not say (10 Hz LiDAR), seconds.
 pub const DEFAULT_SCAN_PERIOD: f32 = 0.1;

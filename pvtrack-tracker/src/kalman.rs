@@ -12,11 +12,18 @@ pub struct KalmanConfig {
     pub measurement_noise: f32,
 }
 
+impl KalmanConfig {
+    /// The defaults, usable in a `static`. A walking person changes speed by
+    /// ~1 m/s within a second; a cluster centroid wanders ~10 cm as limbs swing.
+    pub const DEFAULT: Self = Self {
+        accel_noise: 1.5,
+        measurement_noise: 0.12,
+    };
+}
+
 impl Default for KalmanConfig {
     fn default() -> Self {
-        // A walking person changes speed by ~1 m/s within a second; a
-        // cluster centroid wanders ~10 cm as limbs swing.
-        Self { accel_noise: 1.5, measurement_noise: 0.12 }
+        Self::DEFAULT
     }
 }
 
@@ -32,7 +39,11 @@ impl ConstantVelocity {
     /// Starts at `(x, y)` at rest, with a loose velocity prior.
     pub fn new(config: KalmanConfig, x: f32, y: f32) -> Self {
         let s = config.measurement_noise * config.measurement_noise;
-        Self { config, x: Vector4::new(x, y, 0.0, 0.0), p: Matrix4::from_diagonal(&Vector4::new(s, s, 1.0, 1.0)) }
+        Self {
+            config,
+            x: Vector4::new(x, y, 0.0, 0.0),
+            p: Matrix4::from_diagonal(&Vector4::new(s, s, 1.0, 1.0)),
+        }
     }
 
     /// Position estimate.
@@ -64,10 +75,22 @@ impl ConstantVelocity {
         let q = self.config.accel_noise * self.config.accel_noise;
         let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
         let qm = Matrix4::new(
-            dt4 / 4.0, 0.0, dt3 / 2.0, 0.0, //
-            0.0, dt4 / 4.0, 0.0, dt3 / 2.0, //
-            dt3 / 2.0, 0.0, dt2, 0.0, //
-            0.0, dt3 / 2.0, 0.0, dt2,
+            dt4 / 4.0,
+            0.0,
+            dt3 / 2.0,
+            0.0, //
+            0.0,
+            dt4 / 4.0,
+            0.0,
+            dt3 / 2.0, //
+            dt3 / 2.0,
+            0.0,
+            dt2,
+            0.0, //
+            0.0,
+            dt3 / 2.0,
+            0.0,
+            dt2,
         ) * q;
         self.x = f * self.x;
         self.p = f * self.p * f.transpose() + qm;
@@ -92,7 +115,8 @@ impl ConstantVelocity {
             return;
         }
         let h = Matrix2x4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
-        let r = Matrix2::identity() * (self.config.measurement_noise * self.config.measurement_noise);
+        let r =
+            Matrix2::identity() * (self.config.measurement_noise * self.config.measurement_noise);
         let innovation = Vector2::new(x, y) - h * self.x;
         let s = h * self.p * h.transpose() + r;
         let Some(s_inv) = s.try_inverse() else { return };

@@ -10,6 +10,7 @@ mod frame;
 pub mod kalman;
 pub mod link;
 pub mod metrics;
+pub mod recording;
 
 pub use error::TrackError;
 pub use frame::{Frame, ImageView, Odometry, SingleTracker, TrackOutput, TrackState};

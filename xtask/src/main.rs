@@ -3,15 +3,19 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
-const NO_STD_TARGET: &str = "thumbv7em-none-eabihf";
+mod firmware;
+mod scene;
+
+pub(crate) const NO_STD_TARGET: &str = "thumbv7em-none-eabihf";
 const CORE_CRATES: [&str; 3] = ["pvtrack-geometry", "pvtrack-nn", "pvtrack-tracker"];
 
 fn main() -> ExitCode {
     let task = std::env::args().nth(1).unwrap_or_default();
     let result = match task.as_str() {
         "no-std" => no_std(),
+        "firmware" => firmware::firmware(std::env::args().nth(2).map(PathBuf::from)),
         _ => {
-            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std   build the core crates for {NO_STD_TARGET} and link tests/no-std-check");
+            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std              build the core crates for {NO_STD_TARGET} and link tests/no-std-check\n  firmware [REC.bin]  run the Cortex-M7 firmware under QEMU on a recorded sequence and compare with the host");
             return ExitCode::from(2);
         }
     };
@@ -24,17 +28,23 @@ fn main() -> ExitCode {
     }
 }
 
-fn root() -> PathBuf {
+pub(crate) fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-fn cargo() -> Command {
+/// Where the bare-metal binaries are built (their own workspaces, so an
+/// inherited `CARGO_TARGET_DIR` must not scatter them).
+pub(crate) fn cross_target_dir() -> PathBuf {
+    root().join("target/cross")
+}
+
+pub(crate) fn cargo() -> Command {
     let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
     c.current_dir(root());
     c
 }
 
-fn run(mut c: Command) -> Result<(), String> {
+pub(crate) fn run(mut c: Command) -> Result<(), String> {
     eprintln!("+ {c:?}");
     let status = c.status().map_err(|e| format!("cannot start {c:?}: {e}"))?;
     if status.success() {
