@@ -209,3 +209,54 @@ impl Canonical {
             && libm::fabsf(local.z) <= self.half[2]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f32::consts::FRAC_PI_2;
+
+    #[test]
+    fn enlarged_scales_then_adds_offset_on_each_face() {
+        let b = Box3::new([1.0, 2.0, 3.0], 0.4, 0.8, 1.6, 0.3);
+        let e = b.enlarged(1.25, 2.0);
+        assert_eq!((e.w, e.l, e.h), (4.5, 5.0, 6.0));
+        assert_eq!((e.center, e.yaw), (b.center, b.yaw));
+    }
+
+    #[test]
+    fn contains_follows_the_heading() {
+        // Heading +y: the 2 m length runs along world y.
+        let b = Box3::new([0.0; 3], 0.5, 2.0, 1.0, FRAC_PI_2);
+        assert!(b.contains(&Point::new(0.0, 0.99, 0.0, 0.0), 1.0, 0.0));
+        assert!(!b.contains(&Point::new(0.99, 0.0, 0.0, 0.0), 1.0, 0.0));
+        assert!(b.contains(&Point::new(0.24, 0.0, 0.49, 0.0), 1.0, 0.0));
+        assert!(!b.contains(&Point::new(0.0, 0.0, 0.51, 0.0), 1.0, 0.0));
+        // Pushed out by 0.5 m per face, the half width grows to 0.75.
+        assert!(b.contains(&Point::new(0.7, 0.0, 0.0, 0.0), 1.0, 0.5));
+        assert!(!b.contains(&Point::new(f32::NAN, 0.0, 0.0, 0.0), 1.0, 0.0));
+    }
+
+    #[test]
+    fn corners_start_front_left_and_turn_counter_clockwise() {
+        let b = Box3::new([0.0; 3], 2.0, 4.0, 1.0, 0.0);
+        let c = b.corners();
+        assert_eq!(c[0], [2.0, 1.0, -0.5]);
+        assert_eq!(c[1], [-2.0, 1.0, -0.5]);
+        assert_eq!(c[2], [-2.0, -1.0, -0.5]);
+        assert_eq!(c[7], [2.0, -1.0, 0.5]);
+    }
+
+    #[test]
+    fn validate_rejects_broken_boxes() {
+        let b = Box3::new([0.0; 3], 1.0, 1.0, 1.0, 0.0);
+        assert_eq!(b.validate(), Ok(()));
+        assert_eq!(
+            Box3 { h: 0.0, ..b }.validate(),
+            Err(GeometryError::InvalidBox)
+        );
+        assert_eq!(
+            Box3 { yaw: f32::NAN, ..b }.validate(),
+            Err(GeometryError::InvalidBox)
+        );
+    }
+}

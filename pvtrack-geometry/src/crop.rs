@@ -7,7 +7,7 @@
 use crate::bbox::Canonical;
 use crate::{Box3, GeometryError, Point};
 
-pub use crate::config::{SEARCH_OFFSET, SEARCH_SCALE};
+pub use crate::config::{SEARCH_OFFSET, SEARCH_SCALE, TEMPLATE_OFFSET, TEMPLATE_SCALE};
 
 /// What a crop wrote.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,6 +56,13 @@ pub fn crop_to_box_frame(
 /// reference box's canonical frame (Open3DSOT's `generate_subwindow`).
 pub fn crop_search_region(points: &[Point], reference: &Box3, out: &mut [Point]) -> Cropped {
     crop_to_box_frame(points, reference, SEARCH_SCALE, SEARCH_OFFSET, out)
+}
+
+/// A template crop: points within `b` scaled by [`TEMPLATE_SCALE`] and pushed
+/// out by [`TEMPLATE_OFFSET`], written in the box's canonical frame
+/// (Open3DSOT's `model_bb_scale` / `model_bb_offset`).
+pub fn crop_template(points: &[Point], b: &Box3, out: &mut [Point]) -> Cropped {
+    crop_to_box_frame(points, b, TEMPLATE_SCALE, TEMPLATE_OFFSET, out)
 }
 
 fn crop_with(
@@ -181,6 +188,16 @@ mod tests {
         let q = out[0];
         assert!((q.x - 2.0).abs() < 1e-5 && q.y.abs() < 1e-5 && (q.z - 0.5).abs() < 1e-6);
         assert_eq!(q.intensity, 0.7);
+    }
+
+    #[test]
+    fn template_crop_is_tighter_than_the_search_region() {
+        let b = Box3::new([0.0; 3], 0.5, 0.8, 1.8, 0.0);
+        // Template reaches 0.5 m ahead (0.4 × 1.25), the search region 2.5 m.
+        let cloud = [p(0.45), p(0.55), p(2.45)];
+        let mut out = [Point::default(); 4];
+        assert_eq!(crop_template(&cloud, &b, &mut out).written, 1);
+        assert_eq!(crop_search_region(&cloud, &b, &mut out).written, 3);
     }
 
     #[test]
