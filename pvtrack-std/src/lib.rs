@@ -4,4 +4,6 @@
 pub mod data_dir;
 pub mod demo;
 pub mod kitti;
+pub mod lidar;
+pub mod pcd;
 pub mod picture;

@@ -22,6 +22,8 @@ enum Command {
     KittiInfo(pvtrack_std::kitti::KittiInfoArgs),
     /// Draw a real KITTI frame: points and boxes on the camera image, and a bird's-eye view.
     Demo(pvtrack_std::demo::DemoArgs),
+    /// Decode a LiDAR capture: every assembled scan as a binary PCD file.
+    Decode(pvtrack_std::lidar::decode_cmd::DecodeArgs),
 }
 
 fn main() -> ExitCode {
@@ -29,6 +31,7 @@ fn main() -> ExitCode {
     let result: Result<(), Box<dyn std::error::Error>> = match cli.command {
         Command::KittiInfo(args) => pvtrack_std::kitti::run_kitti_info(&args),
         Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
+        Command::Decode(args) => pvtrack_std::lidar::decode_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

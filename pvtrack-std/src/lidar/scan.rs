@@ -1,0 +1,255 @@
+//! Scan assembly: decoded packets → one 360° scan per revolution.
+//!
+//! A scan is cut where the firing azimuth ([`LidarPoint::sweep_cdeg`], which
+//! grows with time) crosses [`ScanConfig::cut_cdeg`]; cutting on the firing
+//! azimuth rather than each return's direction keeps a scan one contiguous
+//! slice of time even when lasers have azimuth offsets (the QT64's reach
+//! ±9°). Returns outside the range window or of an unwanted echo are dropped.
+
+use super::{Decoder, LidarPoint, SkipStats, FULL_TURN_CDEG};
+
+/// Which echoes of a dual-return sensor go into the scan.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReturnSelection {
+    /// Every echo (both of a dual pair, an identical pair once).
+    #[default]
+    All,
+    /// Only what a strongest-return sensor would report.
+    Strongest,
+    /// Only what a last-return sensor would report.
+    Last,
+}
+
+/// How packets become scans.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScanConfig {
+    /// Azimuth where one scan ends and the next begins, hundredths of a degree.
+    pub cut_cdeg: u16,
+    /// Returns nearer than this are dropped, metres (exclusive).
+    pub min_range_m: f32,
+    /// Returns farther than this are dropped, metres (exclusive).
+    pub max_range_m: f32,
+    /// Which echoes to keep.
+    pub returns: ReturnSelection,
+    /// Keep only returns whose azimuth is in `[from, to]` (hundredths of a
+    /// degree, inclusive; `from > to` wraps through 0°); `None` keeps all.
+    pub azimuth_window: Option<(u16, u16)>,
+}
+
+impl Default for ScanConfig {
+    /// Cut at 0°, keep 0.3 m … 300 m, all echoes, all azimuths.
+    fn default() -> Self {
+        Self {
+            cut_cdeg: 0,
+            min_range_m: 0.3,
+            max_range_m: 300.0,
+            returns: ReturnSelection::All,
+            azimuth_window: None,
+        }
+    }
+}
+
+/// One assembled scan.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Scan {
+    /// Time of the scan's first return, ns since the Unix epoch (as the
+    /// packets were stamped: capture or receive time).
+    pub stamp_ns: u64,
+    /// The returns, in firing order; `time_ns` counts from `stamp_ns`.
+    pub points: Vec<LidarPoint>,
+    /// Firing azimuth of the first and last return, counted from the cut
+    /// (hundredths of a degree, `0..36000`).
+    pub sweep_span_cdeg: (u16, u16),
+}
+
+impl Scan {
+    /// True when the scan covers the whole turn (within 2°): false for the
+    /// pieces at the start and end of a capture.
+    pub fn is_full_turn(&self) -> bool {
+        let (first, last) = self.sweep_span_cdeg;
+        !self.points.is_empty() && last.saturating_sub(first) >= FULL_TURN_CDEG - 200
+    }
+}
+
+/// Collects packets into scans; see the module doc.
+#[derive(Debug)]
+pub struct ScanAssembler {
+    config: ScanConfig,
+    current: Scan,
+    /// Sweep of the last return seen, counted from the cut.
+    last_sweep: Option<u16>,
+    /// A scan completed in the middle of the packet being decoded.
+    completed: Option<Scan>,
+}
+
+impl ScanAssembler {
+    /// An assembler with nothing collected.
+    pub fn new(config: ScanConfig) -> Self {
+        Self {
+            config,
+            current: Scan::default(),
+            last_sweep: None,
+            completed: None,
+        }
+    }
+
+    /// Its configuration.
+    pub fn config(&self) -> &ScanConfig {
+        &self.config
+    }
+
+    /// Decode `payload` (stamped `packet_time_ns`) into the current scan;
+    /// returns the scan that this packet completed, if any. A bad packet is
+    /// counted in `stats` and skipped.
+    pub fn push_packet(
+        &mut self,
+        decoder: &Decoder,
+        payload: &[u8],
+        packet_time_ns: u64,
+        stats: &mut SkipStats,
+    ) -> Option<Scan> {
+        match decoder.decode(payload, |p| self.push_point(p, packet_time_ns)) {
+            Ok(()) => stats.packets += 1,
+            Err(reason) => stats.record(reason),
+        }
+        self.completed.take()
+    }
+
+    /// The partly collected scan, if it has any points (at end of input).
+    pub fn finish(&mut self) -> Option<Scan> {
+        self.last_sweep = None;
+        let scan = std::mem::take(&mut self.current);
+        (!scan.points.is_empty()).then_some(scan)
+    }
+
+    fn push_point(&mut self, mut point: LidarPoint, packet_time_ns: u64) {
+        let turn = FULL_TURN_CDEG as u32;
+        let sweep =
+            ((point.sweep_cdeg as u32 + turn - self.config.cut_cdeg as u32 % turn) % turn) as u16;
+        // The sweep only moves forward: a drop of more than half a turn is the cut.
+        if self
+            .last_sweep
+            .is_some_and(|last| sweep + FULL_TURN_CDEG / 2 < last)
+        {
+            let done = std::mem::take(&mut self.current);
+            if !done.points.is_empty() {
+                self.completed = Some(done);
+            }
+        }
+        self.last_sweep = Some(sweep);
+        let c = &self.config;
+        let wanted = match c.returns {
+            ReturnSelection::All => true,
+            ReturnSelection::Strongest => point.return_type.is_strongest(),
+            ReturnSelection::Last => point.return_type.is_last(),
+        };
+        let in_window = match c.azimuth_window {
+            None => true,
+            Some((from, to)) if from <= to => (from..=to).contains(&point.azimuth_cdeg),
+            Some((from, to)) => point.azimuth_cdeg >= from || point.azimuth_cdeg <= to,
+        };
+        let in_range = point.distance > c.min_range_m && point.distance < c.max_range_m;
+        if !(wanted && in_window && in_range) {
+            return;
+        }
+        let time = packet_time_ns + point.time_ns as u64;
+        let scan = &mut self.current;
+        if scan.points.is_empty() {
+            scan.stamp_ns = time;
+            scan.sweep_span_cdeg = (sweep, sweep);
+        }
+        point.time_ns = u32::try_from(time.saturating_sub(scan.stamp_ns)).unwrap_or(u32::MAX);
+        scan.sweep_span_cdeg.1 = sweep;
+        scan.points.push(point);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lidar::rs16;
+
+    fn rs16_decoder() -> Decoder {
+        Decoder::Rs16(rs16::Rs16Calibration::nominal())
+    }
+
+    #[test]
+    fn cuts_at_configured_azimuth_and_filters_range() {
+        let decoder = rs16_decoder();
+        let config = ScanConfig {
+            cut_cdeg: 9000,
+            min_range_m: 1.0,
+            max_range_m: 50.0,
+            ..ScanConfig::default()
+        };
+        let mut asm = ScanAssembler::new(config);
+        let mut stats = SkipStats::default();
+        let mut scans = Vec::new();
+        // 2.5 turns of packets, 12 blocks × 20 cdeg = 2.4° per packet.
+        for k in 0..375u32 {
+            // Channel 0 at 0.5 m (dropped: too near), channel 1 at 100 m (too far).
+            let p = rs16::build_packet((k * 240 % 36_000) as u16, 20, |_, ch| match ch {
+                0 => 100,
+                1 => 20_000,
+                _ => 1000,
+            });
+            if let Some(s) = asm.push_packet(&decoder, &p, k as u64 * 1_333_000, &mut stats) {
+                scans.push(s);
+            }
+        }
+        scans.extend(asm.finish());
+        assert_eq!(stats.packets, 375);
+        // 900° of sweep cut at 90°, 450°, 810°: two pieces and two full turns.
+        assert_eq!(scans.len(), 4);
+        let full: Vec<bool> = scans.iter().map(Scan::is_full_turn).collect();
+        assert_eq!(full, [false, true, true, false]);
+        let full = &scans[1];
+        assert_eq!(full.points.len(), 150 * 12 * 30);
+        assert!(full
+            .points
+            .iter()
+            .all(|p| p.distance > 1.0 && p.distance < 50.0));
+        assert!(full.points.first().unwrap().sweep_cdeg >= 9000);
+        assert!(full.points.first().unwrap().sweep_cdeg < 9000 + 20);
+        // Per-point time counts from the stamp and grows across the scan.
+        assert_eq!(full.points[0].time_ns, 0);
+        let last = full.points.last().unwrap().time_ns;
+        assert!(last > 190_000_000 && last < 201_000_000, "{last}");
+        let total: usize = scans.iter().map(|s| s.points.len()).sum();
+        assert_eq!(total, 375 * 12 * 30);
+    }
+
+    #[test]
+    fn azimuth_window_keeps_inclusive_range_and_wraps() {
+        let decoder = rs16_decoder();
+        let mut stats = SkipStats::default();
+        // Block b spans azimuths [az0 + 20b, az0 + 20b + 19]: 16 firings per
+        // half-block, 0.54 cdeg apart, rounded.
+        for (az0, window) in [(0, (100, 200)), (35_900, (35_950, 50))] {
+            let config = ScanConfig {
+                cut_cdeg: 18_000, // far away: no cut inside the packet
+                min_range_m: 0.0,
+                azimuth_window: Some(window),
+                ..ScanConfig::default()
+            };
+            let mut asm = ScanAssembler::new(config);
+            let p = rs16::build_packet(az0, 20, |_, _| 1000);
+            assert!(asm.push_packet(&decoder, &p, 0, &mut stats).is_none());
+            let scan = asm.finish().unwrap();
+            // 5 whole blocks, and one return exactly on the upper bound.
+            assert_eq!(scan.points.len(), 5 * 32 + 1, "{window:?}");
+            assert!(scan.points.iter().any(|p| p.azimuth_cdeg == window.1));
+        }
+    }
+
+    #[test]
+    fn bad_packets_are_counted_not_fatal() {
+        let mut asm = ScanAssembler::new(ScanConfig::default());
+        let mut stats = SkipStats::default();
+        assert!(asm
+            .push_packet(&rs16_decoder(), &[0u8; 10], 0, &mut stats)
+            .is_none());
+        assert_eq!((stats.packets, stats.wrong_length), (0, 1));
+        assert!(asm.finish().is_none());
+    }
+}
