@@ -97,3 +97,24 @@ fn boxes_behind_the_camera_have_no_label() {
     let flat = Box3::new([8.0, 0.0, 0.0], 0.5, 0.8, 0.0, 0.0);
     assert!(Label::from_lidar_box(Category::Car, &flat, &calib, Rectification::Ignore).is_err());
 }
+
+#[test]
+fn layout_is_told_from_velodyne_alone() {
+    let point = [Point::new(1.0, 2.0, 3.0, 0.5)];
+    let tracking = tempfile::tempdir().unwrap();
+    let dir = TrackingDir::new(tracking.path());
+    write_velodyne(&dir.velodyne_path(0, 0), &point).unwrap();
+    assert_eq!(
+        KittiDir::open(tracking.path()).unwrap(),
+        KittiDir::Tracking(dir)
+    );
+    let object = tempfile::tempdir().unwrap();
+    let dir = ObjectDir::new(object.path());
+    write_velodyne(&dir.velodyne_path(5), &point).unwrap();
+    assert_eq!(
+        KittiDir::open(object.path()).unwrap(),
+        KittiDir::Object(dir.clone())
+    );
+    assert_eq!(dir.frames().unwrap(), vec![5]);
+    assert_eq!(dir.points(5).unwrap(), point);
+}

@@ -24,8 +24,8 @@ enum Key {
 impl Key {
     fn from_name(name: &str) -> Option<Self> {
         match name {
-            "P2" | "P_rect_02" => Some(Self::P2),
-            "R0_rect" | "R_rect" | "R_rect_00" => Some(Self::R0Rect),
+            "P2" => Some(Self::P2),
+            "R0_rect" | "R_rect" => Some(Self::R0Rect),
             "Tr_velo_to_cam" | "Tr_velo_cam" => Some(Self::TrVeloToCam),
             _ => None,
         }
@@ -157,7 +157,8 @@ mod tests {
 
     #[test]
     fn tracking_style_round_trips() {
-        let text = "P0: 1 0 0 0 0 1 0 0 0 0 1 0\n\
+        let text = "calib_time: 15-Mar-2012 11:37:16\n\
+                    P0: 1 0 0 0 0 1 0 0 0 0 1 0\n\
                     P2: 721.5 0 609.5 44.8 0 721.5 172.8 0.2 0 0 1 0.0027\n\
                     R_rect 0.9999 0.0098 -0.0074 -0.0098 0.9999 -0.0042 0.0074 0.0043 0.9999\n\
                     Tr_velo_cam 0.0075 -0.9999 -0.0006 -0.004 0.0148 0.0007 -0.9998 -0.076 0.9998 0.0075 0.0148 -0.27\n\
