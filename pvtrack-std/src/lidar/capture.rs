@@ -6,6 +6,7 @@
 //! counted in [`SkipStats`] and skipped.
 
 use std::fs::File;
+use std::io::Read;
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -99,6 +100,9 @@ fn be16(b: &[u8], at: usize) -> Option<u16> {
     Some(u16::from_be_bytes([*b.get(at)?, *b.get(at + 1)?]))
 }
 
+/// Bytes of capture buffered: more than any frame (64 KiB snap length).
+const CAPTURE_BUFFER: usize = 1 << 18;
+
 /// Per-interface facts a pcapng file gives once.
 #[derive(Clone, Copy)]
 struct Interface {
@@ -130,17 +134,27 @@ impl PcapSource {
             path: path.to_owned(),
             source,
         })?;
-        let reader = create_reader(1 << 16, file).map_err(|e| LidarError::NotACapture {
-            path: path.to_owned(),
-            message: format!("{e:?}"),
-        })?;
+        Self::from_reader(path, file, port)
+    }
+
+    /// Read a capture from any reader; `name` is what errors call it.
+    pub fn from_reader(
+        name: &Path,
+        reader: impl Read + Send + 'static,
+        port: Option<u16>,
+    ) -> Result<Self, LidarError> {
+        let reader =
+            create_reader(CAPTURE_BUFFER, reader).map_err(|e| LidarError::NotACapture {
+                path: name.to_owned(),
+                message: format!("{e:?}"),
+            })?;
         let framing = Framing {
             port,
             interfaces: Vec::new(),
             nanosecond: false,
         };
         Ok(Self {
-            path: path.to_owned(),
+            path: name.to_owned(),
             reader,
             framing,
             done: false,

@@ -25,6 +25,9 @@ use std::path::PathBuf;
 /// Hundredths of a degree in one revolution.
 pub const FULL_TURN_CDEG: u16 = 36_000;
 
+/// Nanoseconds in an hour: sensors stamp packets with the time past the hour.
+pub const HOUR_NS: u64 = 3_600_000_000_000;
+
 /// Largest UDP payload any supported sensor sends (RS-16 MSOP, 1248 bytes).
 pub const MAX_PAYLOAD: usize = 1248;
 
@@ -351,6 +354,15 @@ impl Decoder {
             Self::Vlp16(c) => vlp16::decode(payload, c, sink),
             Self::Rs16(c) => rs16::decode(payload, c, sink),
             Self::Qt64(c) => qt64::decode(payload, c, sink),
+        }
+    }
+
+    /// The packet's own clock, ns past the hour, if it carries a valid one.
+    pub fn sensor_time_ns(&self, payload: &[u8]) -> Option<u64> {
+        match self {
+            Self::Vlp16(_) => vlp16::sensor_time_ns(payload),
+            Self::Rs16(_) => rs16::sensor_time_ns(payload),
+            Self::Qt64(_) => qt64::sensor_time_ns(payload),
         }
     }
 

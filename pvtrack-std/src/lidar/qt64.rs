@@ -134,6 +134,20 @@ fn echoes(mode: u8) -> Option<(usize, ReturnType)> {
     }
 }
 
+/// The tail's timestamp (date-time to the second + µs) as ns past the
+/// hour; `None` if a field is out of range.
+pub fn sensor_time_ns(payload: &[u8]) -> Option<u64> {
+    if payload.len() != PACKET_LEN && payload.len() != PACKET_LEN_WITH_SEQUENCE {
+        return None;
+    }
+    let us = u32::from_le_bytes(payload[TAIL_AT + 12..TAIL_AT + 16].try_into().ok()?) as u64;
+    let (minute, second) = (payload[TAIL_AT + 22] as u64, payload[TAIL_AT + 23] as u64);
+    if minute >= 60 || second >= 60 || us >= 1_000_000 {
+        return None;
+    }
+    Some((minute * 60 + second) * 1_000_000_000 + us * 1000)
+}
+
 /// Decode one QT64 packet, calling `sink` for every non-zero return (in
 /// dual mode, the second echo of a pair is dropped when it equals the first).
 pub fn decode(

@@ -122,6 +122,21 @@ impl Rs16Calibration {
     }
 }
 
+/// The header's timestamp (year, month, day, hour, minute, second, ms and
+/// µs, big-endian) as ns past the hour; `None` if a field is out of range.
+pub fn sensor_time_ns(payload: &[u8]) -> Option<u64> {
+    let t = payload
+        .get(20..30)
+        .filter(|_| payload.len() == PACKET_LEN)?;
+    let (minute, second) = (t[4] as u64, t[5] as u64);
+    let ms = u16::from_be_bytes([t[6], t[7]]) as u64;
+    let us = u16::from_be_bytes([t[8], t[9]]) as u64;
+    if minute >= 60 || second >= 60 || ms >= 1000 || us >= 1000 {
+        return None;
+    }
+    Some(((minute * 60 + second) * 1000 + ms) * 1_000_000 + us * 1000)
+}
+
 /// Decode one RS-16 MSOP packet, calling `sink` for every non-zero return.
 pub fn decode(
     payload: &[u8],

@@ -6,7 +6,7 @@
 //! slice of time even when lasers have azimuth offsets (the QT64's reach
 //! ±9°). Returns outside the range window or of an unwanted echo are dropped.
 
-use super::{Decoder, LidarPoint, SkipStats, FULL_TURN_CDEG};
+use super::{Decoder, LidarPoint, SkipStats, FULL_TURN_CDEG, HOUR_NS};
 
 /// Which echoes of a dual-return sensor go into the scan.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -80,6 +80,39 @@ pub struct ScanAssembler {
     last_sweep: Option<u16>,
     /// A scan completed in the middle of the packet being decoded.
     completed: Option<Scan>,
+    clock: SensorClock,
+}
+
+/// Packet times: the sensor's clock for the spacing between packets (µs
+/// exact, where capture times jitter), the capture clock for the epoch.
+#[derive(Debug, Default)]
+struct SensorClock {
+    /// (capture time, sensor time past the hour) of the reference packet.
+    anchor: Option<(u64, u64)>,
+}
+
+impl SensorClock {
+    /// Re-anchor when the two clocks disagree by more than this (a sensor
+    /// without time sync drifts, or the capture paused for an hour).
+    const MAX_DISAGREEMENT_NS: u64 = 50_000_000;
+
+    fn packet_time(&mut self, capture_ns: u64, sensor_ns: Option<u64>) -> u64 {
+        let Some(sensor_ns) = sensor_ns else {
+            return capture_ns;
+        };
+        if let Some((capture0, sensor0)) = self.anchor {
+            let elapsed = (sensor_ns + HOUR_NS - sensor0) % HOUR_NS;
+            if elapsed == 0 {
+                return capture_ns; // a clock that does not run (zeroed field)
+            }
+            let time = capture0 + elapsed;
+            if time.abs_diff(capture_ns) <= Self::MAX_DISAGREEMENT_NS {
+                return time;
+            }
+        }
+        self.anchor = Some((capture_ns, sensor_ns));
+        capture_ns
+    }
 }
 
 impl ScanAssembler {
@@ -90,6 +123,7 @@ impl ScanAssembler {
             current: Scan::default(),
             last_sweep: None,
             completed: None,
+            clock: SensorClock::default(),
         }
     }
 
@@ -108,6 +142,9 @@ impl ScanAssembler {
         packet_time_ns: u64,
         stats: &mut SkipStats,
     ) -> Option<Scan> {
+        let packet_time_ns = self
+            .clock
+            .packet_time(packet_time_ns, decoder.sensor_time_ns(payload));
         match decoder.decode(payload, |p| self.push_point(p, packet_time_ns)) {
             Ok(()) => stats.packets += 1,
             Err(reason) => stats.record(reason),
@@ -240,6 +277,30 @@ mod tests {
             assert_eq!(scan.points.len(), 5 * 32 + 1, "{window:?}");
             assert!(scan.points.iter().any(|p| p.azimuth_cdeg == window.1));
         }
+    }
+
+    #[test]
+    fn sensor_clock_spaces_packets_and_reanchors_on_disagreement() {
+        let mut clock = SensorClock::default();
+        assert_eq!(clock.packet_time(1_000_000, None), 1_000_000);
+        // First packet anchors; later ones follow the sensor, not the jitter.
+        assert_eq!(
+            clock.packet_time(5_000_000_000, Some(HOUR_NS - 1000)),
+            5_000_000_000
+        );
+        assert_eq!(
+            clock.packet_time(5_000_030_000, Some(326_000)),
+            5_000_327_000
+        ); // across the hour
+           // A jump beyond 50 ms re-anchors on the capture clock.
+        assert_eq!(
+            clock.packet_time(9_000_000_000, Some(400_000)),
+            9_000_000_000
+        );
+        assert_eq!(
+            clock.packet_time(9_000_001_400, Some(401_000)),
+            9_000_001_000
+        );
     }
 
     #[test]

@@ -272,6 +272,16 @@ impl Vlp16Calibration {
     }
 }
 
+/// The packet's own timestamp: its first firing, ns past the hour (`None`
+/// for a payload of the wrong length or a value past the hour).
+pub fn sensor_time_ns(payload: &[u8]) -> Option<u64> {
+    let bytes = payload
+        .get(1200..1204)
+        .filter(|_| payload.len() == PACKET_LEN)?;
+    let us = u32::from_le_bytes(bytes.try_into().ok()?) as u64;
+    (us < super::HOUR_NS / 1000).then_some(us * 1000)
+}
+
 /// Decode one VLP-16 data packet, calling `sink` for every return with a
 /// non-zero distance (in dual mode, the second echo of a pair is dropped
 /// when it equals the first). No range filter: that is the assembler's job.
