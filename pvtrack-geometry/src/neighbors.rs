@@ -49,12 +49,9 @@ pub fn knn(
         if found == k && d >= distances[k - 1] {
             continue;
         }
-        let mut j = if found < k {
-            found += 1;
-            found - 1
-        } else {
-            k - 1
-        };
+        // Start at the next empty slot, or evict the farthest when full.
+        let mut j = found.min(k - 1);
+        found = (found + 1).min(k);
         while j > 0 && distances[j - 1] > d {
             distances[j] = distances[j - 1];
             indices[j] = indices[j - 1];
