@@ -5,5 +5,6 @@ pub mod data_dir;
 pub mod demo;
 pub mod kitti;
 pub mod lidar;
+pub mod link;
 pub mod pcd;
 pub mod picture;

@@ -24,6 +24,8 @@ enum Command {
     Demo(pvtrack_std::demo::DemoArgs),
     /// Decode a LiDAR capture: every assembled scan as a binary PCD file.
     Decode(pvtrack_std::lidar::decode_cmd::DecodeArgs),
+    /// Loopback self-test of a robot link: send target states, read them back, time them.
+    LinkTest(pvtrack_std::link::test_cmd::LinkTestArgs),
 }
 
 fn main() -> ExitCode {
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
         Command::KittiInfo(args) => pvtrack_std::kitti::run_kitti_info(&args),
         Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
         Command::Decode(args) => pvtrack_std::lidar::decode_cmd::run(&args),
+        Command::LinkTest(args) => pvtrack_std::link::test_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
