@@ -8,3 +8,4 @@ pub mod lidar;
 pub mod link;
 pub mod pcd;
 pub mod picture;
+pub mod sync;
