@@ -1,0 +1,241 @@
+//! Dense products: dot products, matmul and the torch-style `Linear` layer.
+//!
+//! Every sum runs over [`LANES`] independent accumulators (element `i` goes to lane `i % LANES`,
+//! the tail after the last full chunk is summed separately), then the lanes are folded in a
+//! fixed tree. The order never depends on the data or on which code path ran, so the blocked and
+//! the single-row paths give the same bits, on Cortex-M7 and x86-64 alike.
+
+use crate::config::LANES;
+use crate::error::{expect_dim, NnError};
+use crate::tensor::{dims_of, Tensor, TensorMut};
+
+/// Folds the lanes in a fixed tree.
+#[inline(always)]
+pub(crate) fn fold(acc: [f32; LANES]) -> f32 {
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
+}
+
+/// `Σ a[i]·b[i]` over the shorter of the two.
+#[inline]
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f32; LANES];
+    let chunks_a = a.chunks_exact(LANES);
+    let chunks_b = b.chunks_exact(LANES);
+    let tail = dot_tail(chunks_a.remainder(), chunks_b.remainder());
+    for (x, y) in chunks_a.zip(chunks_b) {
+        for j in 0..LANES {
+            acc[j] += x[j] * y[j];
+        }
+    }
+    fold(acc) + tail
+}
+
+#[inline(always)]
+fn dot_tail(a: &[f32], b: &[f32]) -> f32 {
+    let mut sum = 0.0;
+    for (x, y) in a.iter().zip(b) {
+        sum += x * y;
+    }
+    sum
+}
+
+/// Four dot products of `x` with `w0..w3` at once (same order as [`dot`] for each): `x` is
+/// loaded once per chunk and the 32 accumulators keep the FPU pipelines full.
+#[inline(always)]
+pub(crate) fn dot4(w: [&[f32]; 4], x: &[f32]) -> [f32; 4] {
+    let n = x.len();
+    let full = n - n % LANES;
+    let mut acc = [[0.0f32; LANES]; 4];
+    let mut i = 0;
+    while i < full {
+        let xs = &x[i..i + LANES];
+        for r in 0..4 {
+            let ws = &w[r][i..i + LANES];
+            for j in 0..LANES {
+                acc[r][j] += ws[j] * xs[j];
+            }
+        }
+        i += LANES;
+    }
+    let mut out = [0.0f32; 4];
+    for r in 0..4 {
+        out[r] = fold(acc[r]) + dot_tail(&w[r][full..n], &x[full..n]);
+    }
+    out
+}
+
+/// `out[r][o] = bias[o] + Σ_i input[r][i]·weight[o][i]` over rows of `input`; the caller has
+/// checked the lengths (`weight` is `[out_f, in_f]`, row-major as in torch).
+pub(crate) fn linear_rows(
+    weight: &[f32],
+    bias: Option<&[f32]>,
+    input: &[f32],
+    in_f: usize,
+    output: &mut [f32],
+    out_f: usize,
+) {
+    if out_f == 0 {
+        return;
+    }
+    if in_f == 0 {
+        // An empty sum: every row is the bias alone.
+        for row in output.chunks_exact_mut(out_f) {
+            match bias {
+                Some(bias) => row.copy_from_slice(bias),
+                None => row.fill(0.0),
+            }
+        }
+        return;
+    }
+    let blocked = out_f - out_f % 4;
+    for (x, y) in input.chunks_exact(in_f).zip(output.chunks_exact_mut(out_f)) {
+        let mut o = 0;
+        while o < blocked {
+            let rows = [
+                &weight[o * in_f..(o + 1) * in_f],
+                &weight[(o + 1) * in_f..(o + 2) * in_f],
+                &weight[(o + 2) * in_f..(o + 3) * in_f],
+                &weight[(o + 3) * in_f..(o + 4) * in_f],
+            ];
+            let sums = dot4(rows, x);
+            y[o..o + 4].copy_from_slice(&sums);
+            o += 4;
+        }
+        while o < out_f {
+            y[o] = dot(&weight[o * in_f..(o + 1) * in_f], x);
+            o += 1;
+        }
+        if let Some(bias) = bias {
+            for (v, b) in y.iter_mut().zip(bias) {
+                *v += b;
+            }
+        }
+    }
+}
+
+/// `out[m, n] = a[m, k] · b[k, n]`.
+pub fn matmul(a: Tensor<'_>, b: Tensor<'_>, out: &mut TensorMut<'_>) -> Result<(), NnError> {
+    let [m, k] = dims_of::<2>("matmul lhs", a.shape())?;
+    let [kb, n] = dims_of::<2>("matmul rhs", b.shape())?;
+    expect_dim("matmul inner dimension", k, kb)?;
+    let out_dims = dims_of::<2>("matmul output", out.shape())?;
+    expect_dim("matmul output rows", m, out_dims[0])?;
+    expect_dim("matmul output columns", n, out_dims[1])?;
+    matmul_rows(a.data(), b.data(), k, n, out.data_mut());
+    Ok(())
+}
+
+/// Row by row, `out_row = Σ_p a[p]·b_row[p]`: the inner loop is an axpy over `n`, which
+/// vectorises without a horizontal sum.
+pub(crate) fn matmul_rows(a: &[f32], b: &[f32], k: usize, n: usize, out: &mut [f32]) {
+    if n == 0 {
+        return;
+    }
+    if k == 0 {
+        out.fill(0.0);
+        return;
+    }
+    for (a_row, out_row) in a.chunks_exact(k).zip(out.chunks_exact_mut(n)) {
+        out_row.fill(0.0);
+        for (&s, b_row) in a_row.iter().zip(b.chunks_exact(n)) {
+            axpy(s, b_row, out_row);
+        }
+    }
+}
+
+/// `y += s·x`.
+#[inline(always)]
+pub(crate) fn axpy(s: f32, x: &[f32], y: &mut [f32]) {
+    for (yv, xv) in y.iter_mut().zip(x) {
+        *yv += s * xv;
+    }
+}
+
+/// `out[m, n] = a[m, k] · b[n, k]ᵀ` (dot products of rows, as in attention scores).
+pub fn matmul_transposed(
+    a: Tensor<'_>,
+    b: Tensor<'_>,
+    out: &mut TensorMut<'_>,
+) -> Result<(), NnError> {
+    let [m, k] = dims_of::<2>("matmul_transposed lhs", a.shape())?;
+    let [n, kb] = dims_of::<2>("matmul_transposed rhs", b.shape())?;
+    expect_dim("matmul_transposed inner dimension", k, kb)?;
+    let out_dims = dims_of::<2>("matmul_transposed output", out.shape())?;
+    expect_dim("matmul_transposed output rows", m, out_dims[0])?;
+    expect_dim("matmul_transposed output columns", n, out_dims[1])?;
+    linear_rows(b.data(), None, a.data(), k, out.data_mut(), n);
+    Ok(())
+}
+
+/// A fully connected layer, `y = x·Wᵀ + b`, with `W` as `[out, in]` exactly as torch and candle
+/// store it, so exported weights are used as they are.
+#[derive(Debug, Clone, Copy)]
+pub struct Linear<'w> {
+    weight: &'w [f32],
+    bias: &'w [f32],
+    in_features: usize,
+    out_features: usize,
+}
+
+impl<'w> Linear<'w> {
+    /// Checks `weight` is `[out, in]` and `bias` is `[out]`.
+    pub fn new(weight: Tensor<'w>, bias: Tensor<'w>) -> Result<Self, NnError> {
+        let [out_features, in_features] = dims_of::<2>("linear weight", weight.shape())?;
+        let bias_dims = dims_of::<1>("linear bias", bias.shape())?;
+        expect_dim("linear bias length", out_features, bias_dims[0])?;
+        Ok(Self {
+            weight: weight.data(),
+            bias: bias.data(),
+            in_features,
+            out_features,
+        })
+    }
+
+    /// Input width.
+    pub fn in_features(&self) -> usize {
+        self.in_features
+    }
+
+    /// Output width.
+    pub fn out_features(&self) -> usize {
+        self.out_features
+    }
+
+    /// Applies the layer to every row: `input` is `[rows, in]` (or any shape whose last axis is
+    /// `in`), `out` has the same leading axes and last axis `out`.
+    pub fn forward(&self, input: Tensor<'_>, out: &mut TensorMut<'_>) -> Result<(), NnError> {
+        let in_dims = input.shape().dims();
+        let out_shape = *out.shape();
+        let out_dims = out_shape.dims();
+        let in_last = in_dims.last().copied().unwrap_or(1);
+        let out_last = out_dims.last().copied().unwrap_or(1);
+        expect_dim("linear input features", self.in_features, in_last)?;
+        expect_dim("linear output features", self.out_features, out_last)?;
+        let rows_in = row_count(in_dims);
+        expect_dim("linear output rows", rows_in, row_count(out_dims))?;
+        self.forward_rows(input.data(), out.data_mut());
+        Ok(())
+    }
+
+    /// The unchecked core for callers inside the crate that already validated the lengths.
+    pub(crate) fn forward_rows(&self, input: &[f32], out: &mut [f32]) {
+        linear_rows(
+            self.weight,
+            Some(self.bias),
+            input,
+            self.in_features,
+            out,
+            self.out_features,
+        );
+    }
+}
+
+/// Product of all but the last dimension.
+fn row_count(dims: &[usize]) -> usize {
+    match dims.split_last() {
+        Some((_, lead)) => lead.iter().product(),
+        None => 1,
+    }
+}

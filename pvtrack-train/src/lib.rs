@@ -1,0 +1,6 @@
+//! PVTrack on the std side with candle: the reference mirror of the `pvtrack-nn` kernels, the
+//! weights container writer and loader, and (in `tests/`, `benches/`) parity tests and benches.
+
+pub mod mirror;
+pub mod rng;
+pub mod weights_file;

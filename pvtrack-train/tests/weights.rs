@@ -1,0 +1,273 @@
+//! The weights container: a round trip, and every error variant from bytes built to provoke it.
+
+use pvtrack_nn::config::MAX_TENSORS;
+use pvtrack_nn::weights::{Header, TensorEntry, PRELUDE_LEN};
+use pvtrack_nn::{Shape, Weights, WeightsError};
+use pvtrack_train::weights_file::{self, assemble, reseal, AlignedBytes, WeightsWriter};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Config {
+    channels: u32,
+    heads: u32,
+    temperature: f32,
+}
+
+const CONFIG: Config = Config {
+    channels: 4,
+    heads: 2,
+    temperature: 0.1,
+};
+
+fn sample() -> AlignedBytes {
+    let mut writer = WeightsWriter::new(CONFIG);
+    let w: Vec<f32> = (0..12).map(|i| i as f32 * 0.5 - 2.0).collect();
+    writer
+        .add("layer.weight", &[3, 4], &w)
+        .unwrap()
+        .add("layer.bias", &[3], &[1.0, -1.0, 0.25])
+        .unwrap();
+    AlignedBytes::new(&writer.to_bytes().unwrap())
+}
+
+fn expected() -> [(&'static str, Shape); 2] {
+    [
+        ("layer.weight", Shape::of([3, 4])),
+        ("layer.bias", Shape::of([3])),
+    ]
+}
+
+fn open(bytes: &[u8]) -> Result<Weights<'_, Config>, WeightsError> {
+    Weights::open(bytes)
+}
+
+/// A container whose table is exactly `entries` over `data_len` zero bytes.
+fn with_table(entries: &[(&str, &[u32], u32)], data_len: usize) -> AlignedBytes {
+    let mut tensors = heapless::Vec::<TensorEntry<'_>, MAX_TENSORS>::new();
+    for &(name, shape, offset) in entries {
+        tensors
+            .push(TensorEntry {
+                name,
+                shape: heapless::Vec::from_slice(shape).unwrap(),
+                offset,
+            })
+            .unwrap();
+    }
+    let header = postcard::to_stdvec(&Header {
+        config: CONFIG,
+        tensors,
+    })
+    .unwrap();
+    AlignedBytes::new(&assemble(&header, &vec![0; data_len]).unwrap())
+}
+
+#[test]
+fn round_trip_reads_in_place() {
+    let bytes = sample();
+    let weights = open(bytes.as_bytes()).unwrap();
+    assert_eq!(*weights.config(), CONFIG);
+    weights.check(&expected()).unwrap();
+    let w = weights.tensor("layer.weight", Shape::of([3, 4])).unwrap();
+    assert_eq!(w.data()[0], -2.0);
+    assert_eq!(w.data()[11], 3.5);
+    let b = weights.tensor("layer.bias", Shape::of([3])).unwrap();
+    assert_eq!(b.data(), &[1.0, -1.0, 0.25]);
+    // In place: the floats live inside the byte slice.
+    let range = bytes.as_bytes().as_ptr_range();
+    assert!(range.contains(&b.data().as_ptr().cast()));
+}
+
+#[test]
+fn file_round_trip_and_errors_name_the_file() {
+    let dir = std::env::temp_dir().join(format!("pvtrack-weights-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("model.pvtw");
+    let mut writer = WeightsWriter::new(CONFIG);
+    writer.add("x", &[2], &[1.0, 2.0]).unwrap();
+    writer.write_file(&path).unwrap();
+    let bytes = AlignedBytes::read(&path).unwrap();
+    let weights: Weights<'_, Config> = weights_file::open(&path, &bytes).unwrap();
+    assert_eq!(
+        weights.tensor("x", Shape::of([2])).unwrap().data(),
+        &[1.0, 2.0]
+    );
+
+    let mut raw = std::fs::read(&path).unwrap();
+    raw[0] = b'X';
+    std::fs::write(&path, &raw).unwrap();
+    let bytes = AlignedBytes::read(&path).unwrap();
+    let err = weights_file::open::<Config>(&path, &bytes).unwrap_err();
+    assert!(err.to_string().contains("model.pvtw"), "{err}");
+    let missing = dir.join("absent.pvtw");
+    let err = AlignedBytes::read(&missing).unwrap_err();
+    assert!(err.to_string().contains("absent.pvtw"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn truncated() {
+    let bytes = sample();
+    let all = bytes.as_bytes();
+    assert!(matches!(
+        open(&all[..8]),
+        Err(WeightsError::Truncated { .. })
+    ));
+    assert!(matches!(open(&[]), Err(WeightsError::Truncated { .. })));
+    // The header length points past the end.
+    let mut raw = all.to_vec();
+    raw[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
+    assert!(matches!(open(&raw), Err(WeightsError::Truncated { .. })));
+    // Cut inside the data: the CRC no longer matches, or the length is too short.
+    let cut = &all[..PRELUDE_LEN + 2];
+    assert!(matches!(open(cut), Err(WeightsError::Truncated { .. })));
+}
+
+#[test]
+fn bad_magic_and_version() {
+    let mut raw = sample().as_bytes().to_vec();
+    raw[1] = b'X';
+    assert_eq!(
+        open(&raw).unwrap_err(),
+        WeightsError::BadMagic { found: *b"PXTW" }
+    );
+    let mut raw = sample().as_bytes().to_vec();
+    raw[4..8].copy_from_slice(&7u32.to_le_bytes());
+    reseal(&mut raw);
+    assert_eq!(
+        open(&raw).unwrap_err(),
+        WeightsError::UnsupportedVersion { found: 7 }
+    );
+}
+
+#[test]
+fn bad_crc() {
+    let mut raw = sample().as_bytes().to_vec();
+    let n = raw.len();
+    raw[n - 8] ^= 0x40;
+    assert!(matches!(open(&raw), Err(WeightsError::BadCrc { .. })));
+}
+
+#[test]
+fn bad_header() {
+    let garbage = assemble(&[0xFF; 9], &[]).unwrap();
+    assert_eq!(open(&garbage).unwrap_err(), WeightsError::BadHeader);
+    // A valid header followed by a stray byte inside the declared length.
+    let mut header = postcard::to_stdvec(&Header::<Config> {
+        config: CONFIG,
+        tensors: heapless::Vec::new(),
+    })
+    .unwrap();
+    header.push(0);
+    let raw = assemble(&header, &[]).unwrap();
+    assert_eq!(open(&raw).unwrap_err(), WeightsError::BadHeader);
+}
+
+#[test]
+fn table_errors() {
+    let dup = with_table(&[("a", &[2], 0), ("a", &[2], 8)], 16);
+    assert_eq!(
+        open(dup.as_bytes()).unwrap_err(),
+        WeightsError::DuplicateTensor { index: 1 }
+    );
+    let misaligned = with_table(&[("a", &[2], 2)], 16);
+    assert_eq!(
+        open(misaligned.as_bytes()).unwrap_err(),
+        WeightsError::MisalignedTensor {
+            index: 0,
+            offset: 2
+        }
+    );
+    let out_of_bounds = with_table(&[("a", &[2], 0), ("b", &[3], 8)], 16);
+    assert_eq!(
+        open(out_of_bounds.as_bytes()).unwrap_err(),
+        WeightsError::TensorOutOfBounds { index: 1 }
+    );
+    let huge = with_table(&[("a", &[u32::MAX, u32::MAX, u32::MAX], 0)], 16);
+    assert_eq!(
+        open(huge.as_bytes()).unwrap_err(),
+        WeightsError::TensorOutOfBounds { index: 0 }
+    );
+    let overlap = with_table(&[("a", &[2], 0), ("b", &[2], 4)], 16);
+    assert_eq!(
+        open(overlap.as_bytes()).unwrap_err(),
+        WeightsError::OverlappingTensors {
+            first: 0,
+            second: 1
+        }
+    );
+    // Empty tensors may share an offset.
+    let empty = with_table(&[("a", &[0], 0), ("b", &[2], 0)], 8);
+    assert!(open(empty.as_bytes()).is_ok());
+}
+
+#[test]
+fn model_expectation_errors() {
+    let bytes = sample();
+    let weights = open(bytes.as_bytes()).unwrap();
+    let err = weights.tensor("nope", Shape::of([3])).unwrap_err();
+    assert!(matches!(err, WeightsError::MissingTensor { ref name } if name == "nope"));
+    let err = weights.tensor("layer.bias", Shape::of([4])).unwrap_err();
+    assert_eq!(
+        err,
+        WeightsError::ShapeMismatch {
+            name: "layer.bias".try_into().unwrap(),
+            found: Shape::of([3]),
+        }
+    );
+    let only_weight = [("layer.weight", Shape::of([3, 4]))];
+    assert_eq!(
+        weights.check(&only_weight).unwrap_err(),
+        WeightsError::UnexpectedTensor { index: 1 }
+    );
+    let more = [
+        ("layer.weight", Shape::of([3, 4])),
+        ("layer.bias", Shape::of([3])),
+        ("other", Shape::of([1])),
+    ];
+    assert!(matches!(
+        weights.check(&more),
+        Err(WeightsError::MissingTensor { .. })
+    ));
+    // A long name is kept, truncated, in the error.
+    let long = "x".repeat(200);
+    let err = weights.tensor(&long, Shape::of([1])).unwrap_err();
+    assert!(err.to_string().contains("xxxx"));
+}
+
+#[test]
+fn misaligned_buffer_copies_instead() {
+    let bytes = sample();
+    let mut shifted = vec![0u8];
+    shifted.extend_from_slice(bytes.as_bytes());
+    let holder = AlignedBytes::new(&shifted);
+    let unaligned = &holder.as_bytes()[1..];
+    let weights = open(unaligned).unwrap();
+    assert_eq!(
+        weights.tensor("layer.bias", Shape::of([3])).unwrap_err(),
+        WeightsError::MisalignedBuffer
+    );
+    let mut buf = [0.0f32; 16];
+    let copied = weights
+        .copy_tensor("layer.bias", Shape::of([3]), &mut buf)
+        .unwrap();
+    assert_eq!(copied.data(), &[1.0, -1.0, 0.25]);
+    let mut small = [0.0f32; 2];
+    assert_eq!(
+        weights
+            .copy_tensor("layer.bias", Shape::of([3]), &mut small)
+            .unwrap_err(),
+        WeightsError::BufferTooSmall {
+            needed: 3,
+            found: 2
+        }
+    );
+}
+
+#[test]
+fn writer_refuses_bad_tensors() {
+    let mut writer = WeightsWriter::new(CONFIG);
+    assert!(writer.add("a", &[2, 2], &[1.0; 3]).is_err());
+    assert!(writer.add("a", &[1, 1, 1, 1, 1], &[1.0]).is_err());
+    writer.add("a", &[1], &[1.0]).unwrap();
+    assert!(writer.add("a", &[1], &[1.0]).is_err());
+}
