@@ -236,7 +236,7 @@ fn parse_object(f: &[&str], path: &Path, line: usize) -> Result<Option<Label>, K
 }
 
 /// Splits non-blank lines into fields, checking the count is `base` or `base + 1`.
-fn lines<'a>(
+fn label_lines<'a>(
     text: &'a str,
     path: &'a Path,
     base: usize,
@@ -262,7 +262,7 @@ fn lines<'a>(
 /// Parses an object `label_2` file's text; `path` only names it in errors.
 pub fn parse_label_2(text: &str, path: &Path) -> Result<Vec<Label>, KittiError> {
     let mut out = Vec::new();
-    for item in lines(text, path, 15, "15 or 16") {
+    for item in label_lines(text, path, 15, "15 or 16") {
         let (line, fields) = item?;
         out.extend(parse_object(&fields, path, line)?);
     }
@@ -272,7 +272,7 @@ pub fn parse_label_2(text: &str, path: &Path) -> Result<Vec<Label>, KittiError> 
 /// Parses a tracking `label_02` file's text; `path` only names it in errors.
 pub fn parse_label_02(text: &str, path: &Path) -> Result<Vec<TrackLabel>, KittiError> {
     let mut out = Vec::new();
-    for item in lines(text, path, 17, "17 or 18") {
+    for item in label_lines(text, path, 17, "17 or 18") {
         let (line, fields) = item?;
         let frame = parse_field(fields[0], path, line, "frame")?;
         let track_id = parse_field(fields[1], path, line, "track_id")?;

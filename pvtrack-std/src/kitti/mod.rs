@@ -3,7 +3,8 @@
 //! Boxes come out in the LiDAR frame as Open3DSOT builds them (see
 //! [`Label::to_lidar_box`]); tracklets as Open3DSOT groups them (see
 //! [`scene_tracklets`]). The writers produce tracking folders that these
-//! readers, KITTI's devkit and Open3DSOT read back.
+//! readers and Open3DSOT's loader read back (tracking-style calibration keys,
+//! 17-field labels).
 //!
 //! Every error names the file, and the line when it is about one
 //! ([`KittiError`]).
