@@ -3,6 +3,7 @@
 
 pub mod data_dir;
 pub mod demo;
+pub mod eval;
 pub mod kitti;
 pub mod lidar;
 pub mod link;

@@ -22,6 +22,8 @@ enum Command {
     KittiInfo(pvtrack_std::kitti::KittiInfoArgs),
     /// Draw a real KITTI frame: points and boxes on the camera image, and a bird's-eye view.
     Demo(pvtrack_std::demo::DemoArgs),
+    /// One Pass Evaluation (Success / Precision) over the tracklets of a KITTI tracking folder.
+    Eval(pvtrack_std::eval::EvalArgs),
     /// Decode a LiDAR capture: every assembled scan as a binary PCD file.
     Decode(pvtrack_std::lidar::decode_cmd::DecodeArgs),
     /// Loopback self-test of a robot link: send target states, read them back, time them.
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
     let result: Result<(), Box<dyn std::error::Error>> = match cli.command {
         Command::KittiInfo(args) => pvtrack_std::kitti::run_kitti_info(&args),
         Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
+        Command::Eval(args) => pvtrack_std::eval::run_eval(&args),
         Command::Decode(args) => pvtrack_std::lidar::decode_cmd::run(&args),
         Command::LinkTest(args) => pvtrack_std::link::test_cmd::run(&args),
     };
