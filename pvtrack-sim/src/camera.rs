@@ -233,6 +233,10 @@ pub fn render(
     keys: &[u64],
 ) -> RgbImage {
     let (tiles_x, lists) = tile_lists(cam, scene);
+    // Centimetre roughness is invisible at camera resolution: cast onto the plane.
+    let mut smooth = scene.clone();
+    smooth.ground.roughness = 0.0;
+    let scene = &smooth;
     let base = crate::rng::hash(keys);
     let rows: Vec<Vec<u8>> = (0..cam.height)
         .into_par_iter()
@@ -242,8 +246,11 @@ pub fn render(
             for x in 0..cam.width {
                 let tile = &lists[((y / TILE) * tiles_x + x / TILE) as usize];
                 let (c, _) = shade(scene, &cam.ray(x, y), tile, exposure);
-                for v in c {
-                    let noisy = v * 255.0 + exposure.noise * rng.normal();
+                // Uniform noise of standard deviation `noise`, 16 random bits per channel.
+                let bits = rng.next_u64();
+                for (i, v) in c.into_iter().enumerate() {
+                    let u = ((bits >> (16 * i)) & 0xFFFF) as f32 / 65535.0 - 0.5;
+                    let noisy = v * 255.0 + exposure.noise * 3.464 * u;
                     row.push(noisy.round().clamp(0.0, 255.0) as u8);
                 }
             }

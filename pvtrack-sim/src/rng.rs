@@ -59,8 +59,12 @@ pub fn value_noise(seed: u64, x: f32, y: f32) -> f32 {
     let (x0, y0) = (x.floor(), y.floor());
     let (fx, fy) = (x - x0, y - y0);
     let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
+    // One mixing round per lattice corner: this runs several times per ray.
     let corner = |dx: i64, dy: i64| {
-        let h = hash(&[seed, (x0 as i64 + dx) as u64, (y0 as i64 + dy) as u64]);
+        let (ix, iy) = ((x0 as i64 + dx) as u64, (y0 as i64 + dy) as u64);
+        let h = mix(seed
+            ^ ix.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ iy.wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
         (h >> 40) as f32 / (1u64 << 23) as f32 - 1.0
     };
     let top = corner(0, 0) + sx * (corner(1, 0) - corner(0, 0));

@@ -65,7 +65,7 @@ impl Ground {
     pub fn texture(&self, p: Vec3) -> f32 {
         let w = self.sensor_to_world.apply(p);
         1.0 + 0.12 * value_noise(self.seed ^ 2, w.x * 1.5, w.y * 1.5)
-            + 0.06 * value_noise(self.seed ^ 3, w.x * 9.0, w.y * 9.0)
+            + 0.05 * value_noise(self.seed ^ 3, w.x * 7.0, w.y * 7.0)
     }
 
     /// Ground height at a sensor-frame (x, y), including roughness.
@@ -92,9 +92,12 @@ impl Ground {
         if !(0.0..t_max * 1.2).contains(&t) {
             return None;
         }
+        if self.roughness == 0.0 {
+            return (t < t_max).then_some(t);
+        }
         // Fixed-point steps onto the rough surface: height above it is
         // `above + t·descent - bump(t)`, zero where t = (bump - above) / descent.
-        for _ in 0..3 {
+        for _ in 0..2 {
             t = (self.bump(o + d * t) - above) / descent;
         }
         (t > 0.0 && t < t_max).then_some(t)
@@ -119,6 +122,8 @@ pub struct Hit {
 pub struct FrameScene {
     /// All primitives, grouped by [`FrameScene::groups`].
     pub primitives: Vec<Primitive>,
+    /// Bounding sphere (centre, radius) of each primitive, for a cheap first test.
+    spheres: Vec<(Vec3, f32)>,
     /// Groups, each with a bounding sphere.
     pub groups: Vec<Group>,
     /// The ground.
@@ -132,6 +137,7 @@ impl FrameScene {
     pub fn new(ground: Ground, sun: Vec3) -> Self {
         Self {
             primitives: Vec::new(),
+            spheres: Vec::new(),
             groups: Vec::new(),
             ground,
             sun,
@@ -145,6 +151,8 @@ impl FrameScene {
         }
         let start = self.primitives.len();
         self.primitives.extend_from_slice(primitives);
+        self.spheres
+            .extend(primitives.iter().map(|p| p.bounding_sphere()));
         let range = start..self.primitives.len();
         // A sphere around the primitives' spheres: centre at their mean.
         let n = primitives.len() as f32;
@@ -182,8 +190,13 @@ impl FrameScene {
             if !sphere_reached(ray, group.center, group.radius, limit) {
                 continue;
             }
-            for prim in &self.primitives[group.primitives.clone()] {
+            for i in group.primitives.clone() {
                 let limit = best.map_or(t_max, |h| h.t);
+                let (center, radius) = self.spheres[i];
+                if !sphere_reached(ray, center, radius, limit) {
+                    continue;
+                }
+                let prim = &self.primitives[i];
                 if let Some(h) = prim.intersect(ray, limit) {
                     best = Some(Hit {
                         t: h.t,

@@ -9,4 +9,5 @@ pub mod lidar;
 pub mod link;
 pub mod pcd;
 pub mod picture;
+pub mod sim_cli;
 pub mod sync;

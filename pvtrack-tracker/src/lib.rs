@@ -11,6 +11,7 @@ pub mod kalman;
 pub mod link;
 pub mod metrics;
 pub mod recording;
+pub mod reporter;
 
 pub use error::TrackError;
 pub use frame::{Frame, ImageView, Odometry, SingleTracker, TrackOutput, TrackState};

@@ -8,7 +8,9 @@ use std::time::{Duration, Instant};
 
 use pvtrack_geometry::Point;
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
+use pvtrack_tracker::link::{encode_wire, WIRE_CAPACITY};
 use pvtrack_tracker::recording::Recording;
+use pvtrack_tracker::reporter::TargetReporter;
 use pvtrack_tracker::{Frame, SingleTracker, TrackOutput, TrackState};
 
 use crate::{cargo, cross_target_dir, root, run, NO_STD_TARGET};
@@ -28,11 +30,13 @@ const TARGET_HZ: f64 = 480e6;
 const QEMU_TIMEOUT: Duration = Duration::from_secs(600);
 
 /// One frame's result, from either side.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct Row {
     state: TrackState,
     output: TrackOutput,
     ticks: u64,
+    /// The encoded target-state frame, hex.
+    link: String,
 }
 
 pub fn firmware(recording: Option<PathBuf>) -> Result<(), String> {
@@ -49,7 +53,10 @@ pub fn firmware(recording: Option<PathBuf>) -> Result<(), String> {
     let (rows, mem) = parse_output(&output)?;
     compare(&host, &rows)?;
     report(&elf, &rows, mem, bytes.len())?;
-    eprintln!("firmware: {} frames agree with the host within {POSITION_TOLERANCE} m / {ANGLE_TOLERANCE} rad", rows.len());
+    eprintln!(
+        "firmware: {} frames agree with the host within {POSITION_TOLERANCE} m / {ANGLE_TOLERANCE} rad, link frames byte-identical",
+        rows.len()
+    );
     Ok(())
 }
 
@@ -165,8 +172,13 @@ fn parse_output(out: &str) -> Result<(Vec<Row>, Memory), String> {
                         state,
                     },
                     ticks,
+                    link: String::new(),
                 });
             }
+            Some("link") if f.len() == 2 => match rows.last_mut() {
+                Some(row) => row.link = f[1].to_string(),
+                None => return Err(format!("link line before any frame: {line:?}")),
+            },
             Some("mem") if f.len() == 7 => {
                 let n = |i: usize| {
                     f[i].parse::<u64>()
@@ -192,6 +204,7 @@ fn run_host(bytes: &[u8]) -> Result<Vec<Row>, String> {
     let mut tracker = Box::new(BaselineTracker::new(BaselineConfig::DEFAULT));
     let mut points = vec![Point::default(); 16_384];
     let mut rows = Vec::new();
+    let mut reporter = TargetReporter::new();
     for (i, frame) in recording.enumerate() {
         let frame = frame.map_err(|e| e.to_string())?;
         let n = frame.points_into(&mut points);
@@ -211,10 +224,15 @@ fn run_host(bytes: &[u8]) -> Result<Vec<Row>, String> {
         } else {
             tracker.update(&input, frame.odometry().as_ref())
         };
+        let mut wire = [0u8; WIRE_CAPACITY + 2];
+        let n = encode_wire(&reporter.report(frame.timestamp_us, &output), &mut wire)
+            .map_err(|e| e.to_string())?;
+        let link = wire[..n].iter().map(|b| format!("{b:02x}")).collect();
         rows.push(Row {
             state: output.state,
             output,
             ticks: 0,
+            link,
         });
     }
     Ok(rows)

@@ -4,7 +4,8 @@
 //! a static sized at compile time.
 //!
 //! Output lines (parsed by `cargo xtask firmware`):
-//! `frame I STATE CONF X Y Z W L H YAW TICKS`, then `mem ...` with the
+//! `frame I STATE CONF X Y Z W L H YAW TICKS` and `link HEX` (the encoded
+//! target-state frame for the robot) per frame, then `mem ...` with the
 //! statics and the peak stack, then `done`.
 #![no_std]
 #![no_main]
@@ -14,10 +15,12 @@ use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
-use cortex_m_semihosting::{debug, hprintln};
+use cortex_m_semihosting::{debug, hprint, hprintln};
 use pvtrack_geometry::Point;
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
+use pvtrack_tracker::link::{encode_wire, WIRE_CAPACITY};
 use pvtrack_tracker::recording::Recording;
+use pvtrack_tracker::reporter::TargetReporter;
 use pvtrack_tracker::{Frame, SingleTracker, TrackState};
 
 /// The recorded sequence, written by `cargo xtask firmware`.
@@ -126,6 +129,7 @@ fn main() -> ! {
         }
     };
     let init = recording.header().init_box();
+    let mut reporter = TargetReporter::new();
     for (i, frame) in recording.enumerate() {
         let frame = match frame {
             Ok(f) => f,
@@ -175,6 +179,17 @@ fn main() -> ! {
             b.yaw,
             cost
         );
+        let mut wire = [0u8; WIRE_CAPACITY + 2];
+        match encode_wire(&reporter.report(frame.timestamp_us, &out), &mut wire) {
+            Ok(n) => {
+                hprint!("link ");
+                for b in &wire[..n] {
+                    hprint!("{:02x}", b);
+                }
+                hprintln!();
+            }
+            Err(e) => hprintln!("error link {}", e),
+        }
     }
     let data = addr_of!(__edata) as usize - addr_of!(__sdata) as usize;
     let bss = addr_of!(__ebss) as usize - addr_of!(__sbss) as usize;

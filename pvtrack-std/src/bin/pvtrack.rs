@@ -18,6 +18,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Simulate sensors: re-sense KITTI labels (`sim kitti`).
+    Sim(pvtrack_std::sim_cli::SimArgs),
     /// Tracklets and frames per category of a KITTI tracking folder (labels only).
     KittiInfo(pvtrack_std::kitti::KittiInfoArgs),
     /// Draw a real KITTI frame: points and boxes on the camera image, and a bird's-eye view.
@@ -33,6 +35,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), Box<dyn std::error::Error>> = match cli.command {
+        Command::Sim(args) => pvtrack_std::sim_cli::run_sim(&args),
         Command::KittiInfo(args) => pvtrack_std::kitti::run_kitti_info(&args),
         Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
         Command::Eval(args) => pvtrack_std::eval::run_eval(&args),
