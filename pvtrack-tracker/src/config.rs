@@ -15,3 +15,101 @@ pub use pvtrack_geometry::config::{SEARCH_OFFSET, SEARCH_SCALE};
 pub const DEFAULT_SCAN_PERIOD: f32 = 0.1;
 /// Largest gap between scans the motion model will bridge in one step, seconds.
 pub const MAX_SCAN_GAP: f32 = 1.0;
+
+// ---- The PVTrack network and its tracking loop (DESIGN.md "The network") ----
+// Every dimension of the model lives here; `network::layers::LAYERS` derives every tensor shape
+// from these, and `network::layers::macs_per_frame` every multiply-accumulate.
+
+/// Points in the search region fed to the network (N_s).
+pub const NET_SEARCH_POINTS: usize = pvtrack_geometry::config::SEARCH_POINTS;
+/// Points in the template fed to the network (N_t).
+pub const NET_TEMPLATE_POINTS: usize = pvtrack_geometry::config::TEMPLATE_POINTS;
+/// Group centres picked by FPS in the search region (K_s).
+pub const SEARCH_CENTRES: usize = 64;
+/// Group centres picked by FPS in the template (K_t).
+pub const TEMPLATE_CENTRES: usize = 32;
+/// Points per kNN group.
+pub const GROUP_POINTS: usize = 16;
+/// Hidden width of the shared point MLP (3 → this → C1).
+pub const POINT_HIDDEN: usize = 32;
+/// Point-branch feature width C1.
+pub const POINT_CHANNELS: usize = 64;
+/// Heads of the point branch's self-attention.
+pub const POINT_HEADS: usize = 4;
+/// FFN hidden width of the point branch's self-attention.
+pub const POINT_FFN_HIDDEN: usize = 64;
+
+/// Side of the search camera crop, pixels (64 × 64 × RGB).
+pub const SEARCH_IMAGE_SIDE: usize = 64;
+/// Side of the template camera crop, pixels.
+pub const TEMPLATE_IMAGE_SIDE: usize = 32;
+/// Channels of the video stem (conv 3×3, stride 2).
+pub const STEM_CHANNELS: usize = 16;
+/// Channels after the first depthwise-separable block.
+pub const BLOCK_CHANNELS: usize = 32;
+/// Video feature width C2 (after the second block).
+pub const VIDEO_CHANNELS: usize = 24;
+/// Mobile-Former global tokens.
+pub const GLOBAL_TOKENS: usize = 4;
+/// Heads of the two Mobile-Former bridges.
+pub const GLOBAL_HEADS: usize = 2;
+/// The video branch downsamples by this (three stride-2 stages).
+pub const VIDEO_STRIDE: usize = 8;
+/// Side of the search token grid H' = W'.
+pub const SEARCH_GRID: usize = SEARCH_IMAGE_SIDE / VIDEO_STRIDE;
+/// Side of the template token grid.
+pub const TEMPLATE_GRID: usize = TEMPLATE_IMAGE_SIDE / VIDEO_STRIDE;
+/// Search tokens M_s = H'·W'.
+pub const SEARCH_TOKENS: usize = SEARCH_GRID * SEARCH_GRID;
+/// Template tokens M_t.
+pub const TEMPLATE_TOKENS: usize = TEMPLATE_GRID * TEMPLATE_GRID;
+/// Projected point feature width C3 (output of χ^p).
+pub const FUSED_POINT_CHANNELS: usize = 24;
+/// Token width C = C3 + C2.
+pub const TOKEN_CHANNELS: usize = FUSED_POINT_CHANNELS + VIDEO_CHANNELS;
+
+/// SPVT layers L.
+pub const SPVT_LAYERS: usize = 3;
+/// Heads of every SPVT attention.
+pub const SPVT_HEADS: usize = 4;
+/// FFN hidden width in the SPVT.
+pub const SPVT_FFN_HIDDEN: usize = 96;
+/// Softmax temperature of every L2-normalised attention (scores are cosines / this).
+pub const ATTENTION_TEMPERATURE: f32 = 0.1;
+
+/// Hidden width of the HPN seed MLP.
+pub const SEED_HIDDEN: usize = 64;
+/// Proposals clustered from the votes.
+pub const PROPOSALS: usize = 16;
+/// Votes gathered per proposal (ball query).
+pub const PROPOSAL_GROUP: usize = 8;
+/// Ball radius of the vote clustering, metres.
+pub const VOTE_RADIUS: f32 = 0.3;
+/// Hidden and output width of the per-proposal point MLP.
+pub const PROPOSAL_HIDDEN: usize = 64;
+
+/// Floats of the network's activation arena (must stay within the design's 384 KiB).
+pub const NETWORK_ARENA_FLOATS: usize = 64 * 1024;
+/// The design's budget of multiply-accumulates per frame.
+pub const MAX_MACS_PER_FRAME: u64 = 20_000_000;
+/// The design's budget of parameters.
+pub const MAX_PARAMETERS: usize = 300_000;
+
+/// Most points [`crate::pvtrack::PvTracker`] crops from one region before resampling.
+pub const PV_CROP_POINTS: usize = 4096;
+/// Human size priors (the paper's HPN): width, length, height ranges in metres.
+pub const PRIOR_WIDTH: (f32, f32) = (0.1, 0.4);
+/// Length range of a person, metres.
+pub const PRIOR_LENGTH: (f32, f32) = (0.2, 0.6);
+/// Height range of a person, metres.
+pub const PRIOR_HEIGHT: (f32, f32) = (1.0, 2.0);
+/// Upper limits are widened by this for arms, sensor noise and box slack, metres.
+pub const PRIOR_SLACK: f32 = 0.3;
+/// Below this many distinct supporting points a scan is partial: only upper limits apply.
+pub const PRIOR_FULL_SCAN_POINTS: usize = 24;
+/// Footprint edge of the window that gathers a proposal's supporting points, metres.
+pub const PRIOR_WINDOW: f32 = 1.2;
+/// The token grid covers the reference box scaled by [`SEARCH_SCALE`] plus this on every face
+/// (not the whole 2 m search region, so the camera crop stays in front of the camera down to
+/// about a metre of range), metres.
+pub const VIEW_OFFSET: f32 = 0.6;

@@ -10,6 +10,8 @@ mod frame;
 pub mod kalman;
 pub mod link;
 pub mod metrics;
+pub mod network;
+pub mod pvtrack;
 pub mod recording;
 pub mod reporter;
 
