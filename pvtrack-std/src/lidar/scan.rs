@@ -303,6 +303,52 @@ mod tests {
         );
     }
 
+    /// A VLP-16 dual packet: every echo identical (2 m) except laser 0 of
+    /// the first sequence, whose odd-block echo is farther (4 m) and weaker.
+    fn vlp16_dual_packet() -> Vec<u8> {
+        let mut p = vec![0u8; 1206];
+        for b in 0..12 {
+            let o = b * 100;
+            p[o..o + 2].copy_from_slice(&[0xFF, 0xEE]);
+            p[o + 2..o + 4].copy_from_slice(&(1000 + 40 * (b as u16 / 2)).to_le_bytes());
+            for r in 0..32 {
+                let (raw, intensity) = if r == 0 && b % 2 == 1 {
+                    (2000u16, 5)
+                } else {
+                    (1000, 10)
+                };
+                p[o + 4 + r * 3..o + 6 + r * 3].copy_from_slice(&raw.to_le_bytes());
+                p[o + 6 + r * 3] = intensity;
+            }
+        }
+        p[1204] = 0x39;
+        p
+    }
+
+    #[test]
+    fn return_selection_keeps_the_wanted_echoes() {
+        let decoder = Decoder::Vlp16(crate::lidar::vlp16::Vlp16Calibration::nominal());
+        let mut stats = SkipStats::default();
+        let far = |s: &Scan| s.points.iter().filter(|p| p.distance > 3.0).count();
+        let mut kept = Vec::new();
+        for returns in [
+            ReturnSelection::All,
+            ReturnSelection::Strongest,
+            ReturnSelection::Last,
+        ] {
+            let mut asm = ScanAssembler::new(ScanConfig {
+                returns,
+                ..ScanConfig::default()
+            });
+            asm.push_packet(&decoder, &vlp16_dual_packet(), 0, &mut stats);
+            let scan = asm.finish().unwrap();
+            kept.push((scan.points.len(), far(&scan)));
+        }
+        // 6 pairs × 32: 186 identical + 6 (near, strong) + 6 (far, weak).
+        assert_eq!(kept, [(198, 6), (192, 0), (192, 6)]);
+        assert_eq!(stats.packets, 3);
+    }
+
     #[test]
     fn bad_packets_are_counted_not_fatal() {
         let mut asm = ScanAssembler::new(ScanConfig::default());
