@@ -103,13 +103,18 @@ pub const PRIOR_WIDTH: (f32, f32) = (0.1, 0.4);
 pub const PRIOR_LENGTH: (f32, f32) = (0.2, 0.6);
 /// Height range of a person, metres.
 pub const PRIOR_HEIGHT: (f32, f32) = (1.0, 2.0);
-/// Upper limits are widened by this for arms, sensor noise and box slack, metres.
+/// The height limit is widened by this for sensor noise, metres.
 pub const PRIOR_SLACK: f32 = 0.3;
+/// The footprint limits are widened by this for a walking stride and swinging arms: the real
+/// KITTI pedestrian cut-out in `data/` spans 0.45 × 1.13 m, metres.
+pub const PRIOR_FOOTPRINT_SLACK: f32 = 0.6;
 /// Below this many distinct supporting points a scan is partial: only upper limits apply.
 pub const PRIOR_FULL_SCAN_POINTS: usize = 24;
 /// Footprint edge of the window that gathers a proposal's supporting points, metres.
-pub const PRIOR_WINDOW: f32 = 1.2;
+pub const PRIOR_WINDOW: f32 = 1.8;
 /// The token grid covers the reference box scaled by [`SEARCH_SCALE`] plus this on every face
 /// (not the whole 2 m search region, so the camera crop stays in front of the camera down to
 /// about a metre of range), metres.
 pub const VIEW_OFFSET: f32 = 0.6;
+/// Points lower than this above the reference box's bottom are ground, not support, metres.
+pub const PRIOR_GROUND_CLEARANCE: f32 = 0.2;

@@ -1,0 +1,108 @@
+//! Wall-clock cost of one `PvTracker::update` on this host, with seeded random weights (the cost
+//! does not depend on the weights' values: fixed loop counts).
+//!
+//! `cargo run --release -p pvtrack-tracker --example pvtrack_update_timing`
+
+use std::time::Instant;
+
+use nalgebra::{Matrix3, Matrix3x4};
+use pvtrack_geometry::{Box3, Calib, Point};
+use pvtrack_nn::Weights;
+use pvtrack_tracker::network::{
+    container_len, macs_per_frame, random_init, write_container, ModelConfig, Network, NetworkArena,
+};
+use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker};
+
+#[repr(C, align(16))]
+struct Aligned([u8; container_len()]);
+
+/// A person at `(x, y)` among ground and wall points, about 30 000 points in all.
+fn scene(x: f32, y: f32) -> Vec<Point> {
+    let mut points = Vec::new();
+    for ring in 0..24 {
+        for k in 0..12 {
+            let a = k as f32 * core::f32::consts::TAU / 12.0;
+            let z = -1.7 + 0.07 * ring as f32;
+            points.push(Point::new(x + 0.2 * a.cos(), y + 0.15 * a.sin(), z, 0.4));
+        }
+    }
+    for i in 0..200 {
+        for j in 0..150 {
+            points.push(Point::new(
+                -20.0 + 0.2 * i as f32,
+                -15.0 + 0.2 * j as f32,
+                -1.75,
+                0.1,
+            ));
+        }
+    }
+    points
+}
+
+/// A 1242×375 camera looking along the LiDAR's +x (KITTI-like focal length).
+fn calib() -> Calib {
+    Calib {
+        p2: Matrix3x4::new(
+            721.5, 0.0, 609.6, 44.9, 0.0, 721.5, 172.9, 0.2, 0.0, 0.0, 1.0, 0.003,
+        ),
+        r0_rect: Matrix3::identity(),
+        tr_velo_to_cam: Matrix3x4::new(
+            0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, -0.08, 1.0, 0.0, 0.0, -0.27,
+        ),
+    }
+}
+
+fn main() {
+    let (width, height) = (1242u16, 375u16);
+    let rgb: Vec<u8> = (0..width as usize * height as usize * 3)
+        .map(|i| (i * 7 % 251) as u8)
+        .collect();
+    let calib = calib();
+    for camera in [false, true] {
+        let image = ImageView::new(width, height, &rgb).expect("image");
+        time(camera.then_some((image, &calib)));
+    }
+}
+
+fn time(camera: Option<(ImageView<'_>, &Calib)>) {
+    let mut buf = Box::new(Aligned([0; container_len()]));
+    let len = write_container(&mut buf.0, random_init(1)).expect("container");
+    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).expect("open");
+    let network = Network::load(&weights).expect("load");
+    let mut arena = Box::new(NetworkArena::new());
+    let mut tracker = Box::new(PvTracker::new(
+        network,
+        &mut arena,
+        PvTrackerConfig::DEFAULT,
+    ));
+
+    let scans: Vec<Vec<Point>> = (0..20).map(|t| scene(6.0, 0.05 * t as f32)).collect();
+    let frame = |t: usize| Frame {
+        points: &scans[t % scans.len()],
+        image: camera.map(|c| c.0),
+        calib: camera.map(|c| c.1),
+        timestamp_us: t as u64 * 100_000,
+    };
+    tracker
+        .init(&frame(0), Box3::new([6.0, 0.0, -0.9], 0.5, 0.6, 1.7, 0.0))
+        .expect("init");
+    let odometry = Odometry::default();
+    for t in 1..10 {
+        tracker.update(&frame(t), Some(&odometry));
+    }
+    let runs = 200;
+    let start = Instant::now();
+    for t in 0..runs {
+        std::hint::black_box(tracker.update(&frame(t), Some(&odometry)));
+    }
+    let per = start.elapsed().as_secs_f64() / runs as f64;
+    println!(
+        "PvTracker::update ({}): {:.2} ms per scan ({} points), {:.1} fps; network {:.2} M MACs/frame",
+        if camera.is_some() { "points + camera" } else { "points only" },
+        per * 1e3,
+        scans[0].len(),
+        1.0 / per,
+        macs_per_frame() as f64 / 1e6
+    );
+}
