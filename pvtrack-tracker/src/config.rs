@@ -116,5 +116,6 @@ pub const PRIOR_WINDOW: f32 = 1.8;
 /// (not the whole 2 m search region, so the camera crop stays in front of the camera down to
 /// about a metre of range), metres.
 pub const VIEW_OFFSET: f32 = 0.6;
-/// Points lower than this above the reference box's bottom are ground, not support, metres.
+/// Points lower than this above the lowest point of a person-tall support column are ground,
+/// not support, metres.
 pub const PRIOR_GROUND_CLEARANCE: f32 = 0.2;

@@ -166,10 +166,15 @@ impl<'w> Network<'w> {
             }
         });
         check?;
+        // Every expected name was found, and names are unique: any other row is extra.
         if weights.entries().len() != tensor_count() {
-            // Every expected name was found and names are unique, so the rest are extra.
-            let index = weights.entries().len() - 1;
-            return Err(pvtrack_nn::WeightsError::UnexpectedTensor { index }.into());
+            for (index, entry) in weights.entries().iter().enumerate() {
+                let mut expected = false;
+                for_each_tensor(|name, _| expected |= name == entry.name);
+                if !expected {
+                    return Err(pvtrack_nn::WeightsError::UnexpectedTensor { index }.into());
+                }
+            }
         }
         let loader = Loader { weights };
         Ok(Self {
