@@ -11,7 +11,7 @@
 
 use crate::activation::{gelu, relu, softmax_rows};
 use crate::error::{expect_dim, NnError};
-use crate::linear::{axpy, dot, dot4, Linear};
+use crate::linear::{axpy, linear_rows, Linear};
 use crate::norm::{l2_normalize_rows, LayerNorm};
 use crate::tensor::{dims_of, Tensor, TensorMut};
 
@@ -75,7 +75,9 @@ impl<'w> OffsetAttention<'w> {
     /// Scratch floats for `n` query and `m` key/value tokens.
     pub fn scratch_len(&self, n: usize, m: usize) -> usize {
         let c = self.channels();
-        n * c + 2 * m * c + n * m
+        let head_dim = c / self.heads;
+        // Projections, scores, and one head's query, key, value (transposed) and output.
+        n * c + 2 * m * c + n * m + 2 * (n + m) * head_dim
     }
 
     /// `out[n, c] = SA(query[n, c], key[m, c], value[m, c])`.
@@ -139,43 +141,53 @@ impl<'w> OffsetAttention<'w> {
         let (projected_q, rest) = scratch.split_at_mut(n * c);
         let (projected_k, rest) = rest.split_at_mut(m * c);
         let (projected_v, rest) = rest.split_at_mut(m * c);
-        let scores = &mut rest[..n * m];
+        let (scores, rest) = rest.split_at_mut(n * m);
+        let head_dim = c / self.heads;
+        let (head_q, rest) = rest.split_at_mut(n * head_dim);
+        let (head_k, rest) = rest.split_at_mut(m * head_dim);
+        let (head_v_t, rest) = rest.split_at_mut(m * head_dim);
+        let head_out = &mut rest[..n * head_dim];
         let out = out.data_mut();
+        if c == 0 {
+            return Ok(());
+        }
 
         self.query.forward_rows(query.data(), projected_q);
         self.key.forward_rows(key.data(), projected_k);
         self.value.forward_rows(value.data(), projected_v);
-        let head_dim = c / self.heads;
         l2_normalize_rows(projected_q, head_dim);
         l2_normalize_rows(projected_k, head_dim);
 
         // `out` first holds softmax(Z)·W_v V, head by head.
-        out.fill(0.0);
         if let Some(map) = map.as_deref_mut() {
             map.fill(0.0);
         }
         let head_weight = 1.0 / self.heads as f32;
         for h in 0..self.heads {
+            // Each head is copied out contiguous so both products run on the tiled kernel.
             let cols = h * head_dim..(h + 1) * head_dim;
-            head_scores(
-                projected_q,
-                projected_k,
-                c,
-                cols.clone(),
-                self.inv_temperature,
-                scores,
-            );
+            gather_columns(projected_q, c, cols.clone(), head_q);
+            gather_columns(projected_k, c, cols.clone(), head_k);
+            linear_rows(head_k, None, head_q, head_dim, scores, m);
+            for s in scores.iter_mut() {
+                *s *= self.inv_temperature;
+            }
             softmax_rows(scores, m);
             if let Some(map) = map.as_deref_mut() {
                 axpy(head_weight, scores, map);
             }
-            if m == 0 {
-                continue;
+            // head_v_t[d][j] = V[j][cols.start + d], so softmax(Z)·V is rows · [d, m]ᵀ.
+            for (j, v_row) in projected_v.chunks_exact(c).enumerate() {
+                for (d, &v) in v_row[cols.clone()].iter().enumerate() {
+                    head_v_t[d * m + j] = v;
+                }
             }
-            for (weights, out_row) in scores.chunks_exact(m).zip(out.chunks_exact_mut(c)) {
-                let out_head = &mut out_row[cols.clone()];
-                for (&w, v_row) in weights.iter().zip(projected_v.chunks_exact(c)) {
-                    axpy(w, &v_row[cols.clone()], out_head);
+            linear_rows(head_v_t, None, scores, m, head_out, head_dim);
+            if head_dim > 0 {
+                for (out_row, head_row) in
+                    out.chunks_exact_mut(c).zip(head_out.chunks_exact(head_dim))
+                {
+                    out_row[cols.clone()].copy_from_slice(head_row);
                 }
             }
         }
@@ -190,35 +202,14 @@ impl<'w> OffsetAttention<'w> {
     }
 }
 
-/// `scores[i, j] = q[i, cols] · k[j, cols] · inv_temperature`, four keys at a time.
-fn head_scores(
-    q: &[f32],
-    k: &[f32],
-    c: usize,
-    cols: core::ops::Range<usize>,
-    inv_temperature: f32,
-    scores: &mut [f32],
-) {
-    let m = k.len() / c.max(1);
-    if c == 0 || m == 0 {
+/// Copies columns `cols` of every `c`-wide row of `x` into consecutive rows of `out`.
+fn gather_columns(x: &[f32], c: usize, cols: core::ops::Range<usize>, out: &mut [f32]) {
+    let width = cols.len();
+    if width == 0 {
         return;
     }
-    let key = |j: usize| &k[j * c + cols.start..j * c + cols.end];
-    for (q_row, score_row) in q.chunks_exact(c).zip(scores.chunks_exact_mut(m)) {
-        let q_head = &q_row[cols.clone()];
-        let blocked = m - m % 4;
-        let mut j = 0;
-        while j < blocked {
-            let s = dot4([key(j), key(j + 1), key(j + 2), key(j + 3)], q_head);
-            for (r, v) in s.iter().enumerate() {
-                score_row[j + r] = v * inv_temperature;
-            }
-            j += 4;
-        }
-        while j < m {
-            score_row[j] = dot(key(j), q_head) * inv_temperature;
-            j += 1;
-        }
+    for (row, out_row) in x.chunks_exact(c).zip(out.chunks_exact_mut(width)) {
+        out_row.copy_from_slice(&row[cols.clone()]);
     }
 }
 

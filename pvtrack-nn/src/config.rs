@@ -22,4 +22,4 @@ pub const LAYER_NORM_EPS: f32 = 1e-5;
 pub const L2_NORM_EPS: f32 = 1e-12;
 
 /// Accumulator lanes of the inner loops: 8 independent sums the compiler maps to SIMD registers.
-pub(crate) const LANES: usize = 8;
+pub(crate) const LANES: usize = 16;

@@ -14,6 +14,7 @@ pub mod config;
 pub mod conv;
 pub mod crc32;
 pub mod error;
+mod gemm;
 pub mod linear;
 pub mod norm;
 pub mod pointnet;

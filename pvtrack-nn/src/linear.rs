@@ -2,8 +2,8 @@
 //!
 //! Every sum runs over [`LANES`] independent accumulators (element `i` goes to lane `i % LANES`,
 //! the tail after the last full chunk is summed separately), then the lanes are folded in a
-//! fixed tree. The order never depends on the data or on which code path ran, so the blocked and
-//! the single-row paths give the same bits, on Cortex-M7 and x86-64 alike.
+//! fixed tree. The order never depends on the data, and the x86-64 SSE2 path performs the same
+//! per-lane multiply and add as the portable loop, so Cortex-M7 and x86-64 give the same bits.
 
 use crate::config::LANES;
 use crate::error::{expect_dim, NnError};
@@ -12,7 +12,13 @@ use crate::tensor::{dims_of, Tensor, TensorMut};
 /// Folds the lanes in a fixed tree.
 #[inline(always)]
 pub(crate) fn fold(acc: [f32; LANES]) -> f32 {
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
+    const { assert!(LANES == 16, "fold is written for 16 lanes") };
+    // Four vectors of four lanes are added vertically, then the four sums horizontally.
+    let mut quad = [0.0f32; 4];
+    for (j, q) in quad.iter_mut().enumerate() {
+        *q = (acc[j] + acc[j + 4]) + (acc[j + 8] + acc[j + 12]);
+    }
+    (quad[0] + quad[2]) + (quad[1] + quad[3])
 }
 
 /// `Σ a[i]·b[i]` over the shorter of the two.
@@ -25,9 +31,7 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     let chunks_b = b.chunks_exact(LANES);
     let tail = dot_tail(chunks_a.remainder(), chunks_b.remainder());
     for (x, y) in chunks_a.zip(chunks_b) {
-        for j in 0..LANES {
-            acc[j] += x[j] * y[j];
-        }
+        mul_add_lanes(&mut acc, lanes(x), lanes(y));
     }
     fold(acc) + tail
 }
@@ -41,33 +45,45 @@ fn dot_tail(a: &[f32], b: &[f32]) -> f32 {
     sum
 }
 
-/// Four dot products of `x` with `w0..w3` at once (same order as [`dot`] for each): `x` is
-/// loaded once per chunk and the 32 accumulators keep the FPU pipelines full.
+/// A chunk as a fixed-size array, so the lane loops below have a known trip count.
 #[inline(always)]
-pub(crate) fn dot4(w: [&[f32]; 4], x: &[f32]) -> [f32; 4] {
-    let n = x.len();
-    let full = n - n % LANES;
-    let mut acc = [[0.0f32; LANES]; 4];
-    let mut i = 0;
-    while i < full {
-        let xs = &x[i..i + LANES];
-        for r in 0..4 {
-            let ws = &w[r][i..i + LANES];
-            for j in 0..LANES {
-                acc[r][j] += ws[j] * xs[j];
-            }
-        }
-        i += LANES;
-    }
-    let mut out = [0.0f32; 4];
-    for r in 0..4 {
-        out[r] = fold(acc[r]) + dot_tail(&w[r][full..n], &x[full..n]);
-    }
-    out
+fn lanes(chunk: &[f32]) -> &[f32; LANES] {
+    const ZERO: [f32; LANES] = [0.0; LANES];
+    chunk.try_into().unwrap_or(&ZERO)
 }
 
-/// `out[r][o] = bias[o] + Σ_i input[r][i]·weight[o][i]` over rows of `input`; the caller has
-/// checked the lengths (`weight` is `[out_f, in_f]`, row-major as in torch).
+/// `acc[j] += a[j]·b[j]` for one chunk: a multiply, then an add, per lane.
+///
+/// On x86-64 this is written with SSE2 (part of the x86-64 baseline, so no detection is
+/// needed) because LLVM's SLP vectoriser splits these lanes into 2-wide pieces. Per lane it is
+/// the same IEEE multiply and add as the portable loop, so both give the same bits.
+#[inline(always)]
+fn mul_add_lanes(acc: &mut [f32; LANES], a: &[f32; LANES], b: &[f32; LANES]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_mm_add_ps, _mm_loadu_ps, _mm_mul_ps, _mm_storeu_ps};
+        for k in (0..LANES).step_by(4) {
+            // SAFETY: SSE2 is always present on x86-64; `k + 4 <= LANES`, so every unaligned
+            // load and store stays inside the three arrays.
+            unsafe {
+                let product = _mm_mul_ps(
+                    _mm_loadu_ps(a.as_ptr().add(k)),
+                    _mm_loadu_ps(b.as_ptr().add(k)),
+                );
+                let sum = _mm_add_ps(_mm_loadu_ps(acc.as_ptr().add(k)), product);
+                _mm_storeu_ps(acc.as_mut_ptr().add(k), sum);
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for j in 0..LANES {
+        acc[j] += a[j] * b[j];
+    }
+}
+
+/// `out[r][o] = bias[o] + Σ_i input[r][i]·weight[o][i]` over rows of `input` (summed in input
+/// order, see [`crate::gemm`]); the caller has checked the lengths (`weight` is `[out_f, in_f]`,
+/// row-major as in torch).
 pub(crate) fn linear_rows(
     weight: &[f32],
     bias: Option<&[f32]>,
@@ -89,30 +105,7 @@ pub(crate) fn linear_rows(
         }
         return;
     }
-    let blocked = out_f - out_f % 4;
-    for (x, y) in input.chunks_exact(in_f).zip(output.chunks_exact_mut(out_f)) {
-        let mut o = 0;
-        while o < blocked {
-            let rows = [
-                &weight[o * in_f..(o + 1) * in_f],
-                &weight[(o + 1) * in_f..(o + 2) * in_f],
-                &weight[(o + 2) * in_f..(o + 3) * in_f],
-                &weight[(o + 3) * in_f..(o + 4) * in_f],
-            ];
-            let sums = dot4(rows, x);
-            y[o..o + 4].copy_from_slice(&sums);
-            o += 4;
-        }
-        while o < out_f {
-            y[o] = dot(&weight[o * in_f..(o + 1) * in_f], x);
-            o += 1;
-        }
-        if let Some(bias) = bias {
-            for (v, b) in y.iter_mut().zip(bias) {
-                *v += b;
-            }
-        }
-    }
+    crate::gemm::linear_tiled(weight, bias, input, in_f, output, out_f);
 }
 
 /// `out[m, n] = a[m, k] · b[k, n]`.

@@ -9,6 +9,35 @@ use core::panic::PanicInfo;
 use pvtrack_geometry::{Box3, Point};
 use pvtrack_tracker::metrics::Ope;
 
+/// A 2→2 linear layer and softmax on an arena buffer, and a weights-container open: pulls the
+/// pvtrack-nn kernels and postcard into the link.
+fn nn_check(x: f32) -> f32 {
+    static WEIGHT: [f32; 4] = [0.5, -1.0, 2.0, 0.25];
+    static BIAS: [f32; 2] = [0.1, -0.1];
+    let mut arena = pvtrack_nn::Arena::<8>::new();
+    let mut bump = arena.bump();
+    let Ok(mut input) = bump.tensor(pvtrack_nn::Shape::of([1, 2])) else {
+        return -1.0;
+    };
+    input.data_mut().copy_from_slice(&[x, 1.0]);
+    let Ok(mut out) = bump.tensor(pvtrack_nn::Shape::of([1, 2])) else {
+        return -1.0;
+    };
+    let layer = pvtrack_nn::Tensor::new(&WEIGHT, pvtrack_nn::Shape::of([2, 2])).and_then(|w| {
+        pvtrack_nn::Linear::new(
+            w,
+            pvtrack_nn::Tensor::new(&BIAS, pvtrack_nn::Shape::of([2]))?,
+        )
+    });
+    let Ok(layer) = layer else { return -1.0 };
+    if layer.forward(input.view(), &mut out).is_err() {
+        return -1.0;
+    }
+    pvtrack_nn::softmax_rows(out.data_mut(), 2);
+    let opened = pvtrack_nn::Weights::<u32>::open(&[]).is_ok() as u8 as f32;
+    out.data()[0] + opened
+}
+
 #[panic_handler]
 fn panic(_info: &PanicInfo) -> ! {
     loop {}
@@ -22,7 +51,7 @@ pub extern "C" fn _start() -> ! {
     let local = b.to_local(&p);
     let mut ope = Ope::new();
     ope.add(local.x, local.y);
-    let s = ope.success();
+    let s = ope.success() + nn_check(local.x);
     // Keep the result observable so nothing is optimised away.
     unsafe { core::ptr::write_volatile(0x2000_0000 as *mut f32, s) };
     loop {}
