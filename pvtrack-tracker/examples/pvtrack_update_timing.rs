@@ -8,8 +8,13 @@ use std::time::Instant;
 use nalgebra::{Matrix3, Matrix3x4};
 use pvtrack_geometry::{Box3, Calib, Point};
 use pvtrack_nn::Weights;
+use pvtrack_tracker::config::{
+    NET_SEARCH_POINTS, NET_TEMPLATE_POINTS, SEARCH_IMAGE_SIDE, SEARCH_TOKENS, TEMPLATE_IMAGE_SIDE,
+    TEMPLATE_TOKENS,
+};
 use pvtrack_tracker::network::{
-    container_len, macs_per_frame, random_init, write_container, ModelConfig, Network, NetworkArena,
+    container_len, macs_per_frame, random_init, write_container, BranchInput, ModelConfig, Network,
+    NetworkArena, Stages,
 };
 use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker};
@@ -71,6 +76,7 @@ fn time(camera: Option<(ImageView<'_>, &Calib)>) {
     let weights = Weights::<ModelConfig>::open(&buf.0[..len]).expect("open");
     let network = Network::load(&weights).expect("load");
     let mut arena = Box::new(NetworkArena::new());
+    time_forward(&network, &mut arena);
     let mut tracker = Box::new(PvTracker::new(
         network,
         &mut arena,
@@ -104,5 +110,51 @@ fn time(camera: Option<(ImageView<'_>, &Calib)>) {
         scans[0].len(),
         1.0 / per,
         macs_per_frame() as f64 / 1e6
+    );
+}
+
+/// The network's forward pass alone, both modalities, on a synthetic input.
+fn time_forward(network: &Network<'_>, arena: &mut NetworkArena) {
+    let cloud = |n: usize, spread: f32| -> Vec<Point> {
+        (0..n)
+            .map(|i| {
+                let t = i as f32 * 0.618;
+                Point::new(spread * t.sin(), (1.7 * t).cos(), (t * 0.37) % 1.0, 0.0)
+            })
+            .collect()
+    };
+    let (search, template) = (
+        cloud(NET_SEARCH_POINTS, 2.0),
+        cloud(NET_TEMPLATE_POINTS, 1.0),
+    );
+    let cells = |n: usize, m: usize| -> Vec<u16> { (0..n).map(|i| (i % m) as u16).collect() };
+    let search_cells = cells(NET_SEARCH_POINTS, SEARCH_TOKENS);
+    let template_cells = cells(NET_TEMPLATE_POINTS, TEMPLATE_TOKENS);
+    let search_image = vec![0.1f32; SEARCH_IMAGE_SIDE * SEARCH_IMAGE_SIDE * 3];
+    let template_image = vec![0.2f32; TEMPLATE_IMAGE_SIDE * TEMPLATE_IMAGE_SIDE * 3];
+    let s = BranchInput {
+        points: &search,
+        cells: &search_cells,
+        image: Some(&search_image),
+    };
+    let t = BranchInput {
+        points: &template,
+        cells: &template_cells,
+        image: Some(&template_image),
+    };
+    let runs = 200;
+    let start = Instant::now();
+    for _ in 0..runs {
+        std::hint::black_box(
+            network
+                .forward(&s, &t, Stages::ALL, arena)
+                .expect("forward"),
+        );
+    }
+    let per = start.elapsed().as_secs_f64() / runs as f64;
+    println!(
+        "Network::forward: {:.2} ms per frame ({:.2} GMAC/s)",
+        per * 1e3,
+        macs_per_frame() as f64 / per / 1e9
     );
 }

@@ -316,3 +316,38 @@ fn wrong_input_lengths_are_refused() {
         Some(NetworkError::InputLength)
     );
 }
+
+#[test]
+fn activations_fit_well_within_the_arena() {
+    let (buf, len) = seeded_weights(14);
+    let weights = open(&buf.0[..len]).unwrap();
+    let network = Network::load(&weights).unwrap();
+    let x = inputs(15);
+    let search = BranchInput {
+        points: &x.search,
+        cells: &x.search_cells,
+        image: Some(&x.search_image),
+    };
+    let template = BranchInput {
+        points: &x.template,
+        cells: &x.template_cells,
+        image: Some(&x.template_image),
+    };
+    // 60 Ki floats (240 KiB) suffice for the whole forward pass...
+    let mut enough = Box::new(pvtrack_nn::Arena::<{ 60 * 1024 }>::new());
+    let mut full = Box::new(NetworkArena::new());
+    let a = network
+        .forward(&search, &template, Stages::ALL, &mut enough)
+        .unwrap();
+    let b = network
+        .forward(&search, &template, Stages::ALL, &mut full)
+        .unwrap();
+    assert_eq!(a, b, "the arena's size does not change the answer");
+    // ...48 Ki do not, and that is a typed error, not a panic.
+    let mut small = Box::new(pvtrack_nn::Arena::<{ 48 * 1024 }>::new());
+    let err = network.forward(&search, &template, Stages::ALL, &mut small);
+    assert!(matches!(
+        err,
+        Err(NetworkError::Nn(pvtrack_nn::NnError::ArenaExhausted { .. }))
+    ));
+}

@@ -186,13 +186,15 @@ impl<'w> Network<'w> {
         })
     }
 
-    /// One forward pass: the proposals, in the search region's frame.
-    pub fn forward(
+    /// One forward pass: the proposals, in the search region's frame. Any arena size works
+    /// that holds the activations ([`NetworkArena`] does; a smaller one answers
+    /// `NetworkError::Nn(NnError::ArenaExhausted { .. })`).
+    pub fn forward<const N: usize>(
         &self,
         search: &BranchInput<'_>,
         template: &BranchInput<'_>,
         stages: Stages,
-        arena: &mut NetworkArena,
+        arena: &mut Arena<N>,
     ) -> Result<[Proposal; PROPOSALS], NetworkError> {
         check_branch(search, NET_SEARCH_POINTS, SEARCH_IMAGE_SIDE)?;
         check_branch(template, NET_TEMPLATE_POINTS, TEMPLATE_IMAGE_SIDE)?;
