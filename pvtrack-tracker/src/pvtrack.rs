@@ -7,7 +7,7 @@
 //! the LiDAR frame. The network sees the region in the reference box's canonical frame.
 
 use pvtrack_geometry::crop::{crop_template, resample};
-use pvtrack_geometry::{wrap_angle, Box3, Calib, Isometry, Point, Vec3};
+use pvtrack_geometry::{wrap_angle, Box3, Calib, Isometry, Point};
 
 use crate::anti_shake::{AntiShake, AntiShakeConfig};
 use crate::baseline::scan_interval;
@@ -357,9 +357,13 @@ impl SingleTracker for PvTracker<'_, '_> {
         let mut level = Isometry::identity();
         if let Some(odom) = odometry {
             let ego = odom.previous_to_current(dt);
-            t.bbox = t.bbox.transformed(&ego);
-            self.anti_shake.transform(&ego);
-            level = odom.gravity_alignment();
+            let moved = t.bbox.transformed(&ego);
+            // Absurd (finite but huge) velocities must not push the box to infinity.
+            if moved.validate().is_ok() {
+                t.bbox = moved;
+                self.anti_shake.transform(&ego);
+                level = odom.gravity_alignment();
+            }
         }
 
         // The region, in the levelled frame; its canonical frame is what the network sees.
@@ -455,17 +459,20 @@ impl SingleTracker for PvTracker<'_, '_> {
             None => false,
         };
 
-        let output = match best {
-            Some(p) if accepted => {
-                let local = Point::new(p.center[0], p.center[1], p.center[2], 0.0);
-                let c = local.transformed(&local_to_sensor);
-                t.bbox = Box3 {
-                    center: [c.x, c.y, c.z],
-                    yaw: wrap_angle(t.bbox.yaw + p.yaw),
-                    ..t.bbox
-                };
-                self.anti_shake
-                    .record_found(Vec3::new(c.x, c.y, c.z), response);
+        let found = best.filter(|_| accepted).and_then(|p| {
+            let local = Point::new(p.center[0], p.center[1], p.center[2], 0.0);
+            let c = local.transformed(&local_to_sensor);
+            let moved = Box3 {
+                center: [c.x, c.y, c.z],
+                yaw: wrap_angle(t.bbox.yaw + p.yaw),
+                ..t.bbox
+            };
+            moved.validate().is_ok().then_some(moved)
+        });
+        let output = match found {
+            Some(moved) => {
+                t.bbox = moved;
+                self.anti_shake.record_found(moved.center_vec(), response);
                 self.latest_valid = self.template_crop(frame.points, &t.bbox, true);
                 self.refresh_template();
                 TrackOutput {
@@ -474,7 +481,7 @@ impl SingleTracker for PvTracker<'_, '_> {
                     state: TrackState::Tracking,
                 }
             }
-            _ => {
+            None => {
                 self.anti_shake.record_missing();
                 let state = if self.anti_shake.is_lost() {
                     TrackState::Lost
