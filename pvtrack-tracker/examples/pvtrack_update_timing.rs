@@ -76,6 +76,11 @@ fn time(camera: Option<(ImageView<'_>, &Calib)>) {
     let weights = Weights::<ModelConfig>::open(&buf.0[..len]).expect("open");
     let network = Network::load(&weights).expect("load");
     let mut arena = Box::new(NetworkArena::new());
+    println!(
+        "sizes: PvTracker {} KiB inline, NetworkArena {} KiB",
+        std::mem::size_of::<PvTracker<'_, '_>>() / 1024,
+        std::mem::size_of::<NetworkArena>() / 1024
+    );
     time_forward(&network, &mut arena);
     let mut tracker = Box::new(PvTracker::new(
         network,
