@@ -26,3 +26,7 @@ pub mod resim;
 pub mod world;
 pub use error::SimError;
 pub use resim::{KittiResim, LabelledObject, SceneInput, SimFrame};
+pub mod robot;
+pub mod scenario;
+pub use robot::{RobotFrame, RobotLidar, RobotSim};
+pub use scenario::{Scenario, SCENARIOS};

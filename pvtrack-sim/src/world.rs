@@ -210,7 +210,7 @@ const FACADES: [(u8, u8, u8); 6] = [
     (190, 150, 110),
 ];
 
-fn piece(primitives: Vec<Primitive>) -> Piece {
+pub(crate) fn piece(primitives: Vec<Primitive>) -> Piece {
     let n = primitives.len() as f32;
     let center = primitives
         .iter()
@@ -360,7 +360,7 @@ fn footprint_radius(p: &Piece) -> f32 {
         .fold(0.0, f32::max)
 }
 
-fn lifted(p: &Primitive, lift: Vec3) -> Primitive {
+pub(crate) fn lifted(p: &Primitive, lift: Vec3) -> Primitive {
     let shape = match p.shape {
         Shape::Ellipsoid { center, radii, yaw } => Shape::Ellipsoid {
             center: center + lift,

@@ -13,12 +13,16 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use image::{Rgb, RgbImage};
 use indicatif::{ProgressBar, ProgressStyle};
 use pvtrack_geometry::{Box3, Calib};
-use pvtrack_sim::{KittiResim, LabelledObject, ObjectClass, Owner, SceneInput, SimError};
+use pvtrack_sim::robot::{Odometry, CAMERA_PERIOD, LIDAR_PERIOD, TARGET_ID};
+use pvtrack_sim::{
+    KittiResim, LabelledObject, ObjectClass, Owner, RobotLidar, RobotSim, Scan, Scenario,
+    SceneInput, SimError,
+};
 use rayon::prelude::*;
 
 use crate::kitti::{
-    read_calib, read_label_02, write_calib, write_image, write_velodyne, Category, KittiError,
-    Rectification, SceneList, TrackLabel, TrackingDir,
+    read_calib, read_label_02, write_calib, write_image, write_label_02, write_velodyne, Category,
+    KittiError, Label, Rectification, SceneList, TrackLabel, TrackingDir,
 };
 use crate::picture::{depth_colour, draw_dot, draw_projected_box, Bev};
 
@@ -35,6 +39,8 @@ pub struct SimArgs {
 pub enum SimTarget {
     /// Re-sense real KITTI tracking labels: LiDAR scans and camera images where the labels say.
     Kitti(SimKittiArgs),
+    /// A quadruped robot following a walking person, in a named scenario.
+    Robot(SimRobotArgs),
 }
 
 /// An inclusive frame range written `A-B` (or a single frame `A`).
@@ -111,6 +117,8 @@ pub enum SimCliError {
         /// What the operating system said.
         source: std::io::Error,
     },
+    /// The robot scene cannot be made (unknown scenario, bad frame count).
+    Robot(SimError),
     /// The frame range selects no labelled frame of a scene.
     NoFrames {
         /// The scene.
@@ -125,6 +133,7 @@ impl fmt::Display for SimCliError {
         match self {
             Self::Kitti(e) => write!(f, "{e}"),
             Self::Sim { scene, source } => write!(f, "scene {scene:04}: {source}"),
+            Self::Robot(e) => write!(f, "{e}"),
             Self::OutputNotEmpty(p) => {
                 write!(f, "output folder {} exists and is not empty", p.display())
             }
@@ -144,6 +153,7 @@ impl std::error::Error for SimCliError {
         match self {
             Self::Kitti(e) => Some(e),
             Self::Sim { source, .. } => Some(source),
+            Self::Robot(e) => Some(e),
             Self::Io { source, .. } => Some(source),
             _ => None,
         }
@@ -180,6 +190,18 @@ pub fn run_sim(args: &SimArgs) -> Result<(), Box<dyn std::error::Error>> {
                 report.points,
                 a.out.display(),
                 report.frames as f64 / secs.max(1e-9)
+            );
+            for p in &report.previews {
+                println!("preview: {}", p.display());
+            }
+        }
+        SimTarget::Robot(a) => {
+            let report = sim_robot(a, true)?;
+            println!(
+                "{} LiDAR frames ({} points) into {}",
+                report.frames,
+                report.points,
+                a.out.display()
             );
             for p in &report.previews {
                 println!("preview: {}", p.display());
@@ -240,11 +262,7 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> SimCliError + '_ {
 
 /// Simulates the scenes `args` names into `args.out` (see the module docs).
 pub fn sim_kitti(args: &SimKittiArgs, progress: bool) -> Result<SimReport, SimCliError> {
-    if let Ok(mut entries) = std::fs::read_dir(&args.out) {
-        if entries.next().is_some() {
-            return Err(SimCliError::OutputNotEmpty(args.out.clone()));
-        }
-    }
+    refuse_occupied(&args.out)?;
     // Read and check every scene before simulating anything.
     let input = TrackingDir::new(&args.labels);
     let mut scenes = Vec::new();
@@ -277,24 +295,10 @@ pub fn sim_kitti(args: &SimKittiArgs, progress: bool) -> Result<SimReport, SimCl
         scenes.push((scene, calib, raw, frames, sim));
     }
 
-    let partial = partial_path(&args.out);
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial).map_err(io_error(&partial))?;
-    }
-    std::fs::create_dir_all(&partial).map_err(io_error(&partial))?;
+    let partial = start_partial(&args.out)?;
     let out = TrackingDir::new(&partial);
     let total: usize = scenes.iter().map(|s| s.3.len()).sum();
-    let bar = if progress {
-        let bar = ProgressBar::new(total as u64);
-        if let Ok(style) =
-            ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}  {msg}")
-        {
-            bar.set_style(style);
-        }
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = progress_bar(progress, total);
     let points = AtomicUsize::new(0);
     let mut report = SimReport::default();
     for (scene, calib, raw, frames, sim) in &scenes {
@@ -320,14 +324,50 @@ pub fn sim_kitti(args: &SimKittiArgs, progress: bool) -> Result<SimReport, SimCl
         }
     }
     bar.finish_and_clear();
-    if args.out.exists() {
-        // Checked empty above.
-        std::fs::remove_dir(&args.out).map_err(io_error(&args.out))?;
-    }
-    std::fs::rename(&partial, &args.out).map_err(io_error(&args.out))?;
+    finish_partial(&partial, &args.out)?;
     report.frames = total;
     report.points = points.into_inner();
     Ok(report)
+}
+
+fn refuse_occupied(out: &Path) -> Result<(), SimCliError> {
+    if let Ok(mut entries) = std::fs::read_dir(out) {
+        if entries.next().is_some() {
+            return Err(SimCliError::OutputNotEmpty(out.to_path_buf()));
+        }
+    }
+    Ok(())
+}
+
+/// A fresh `<out>.partial` to write into.
+fn start_partial(out: &Path) -> Result<PathBuf, SimCliError> {
+    let partial = partial_path(out);
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial).map_err(io_error(&partial))?;
+    }
+    std::fs::create_dir_all(&partial).map_err(io_error(&partial))?;
+    Ok(partial)
+}
+
+/// Renames the finished `<out>.partial` to `out` (empty or absent, checked before).
+fn finish_partial(partial: &Path, out: &Path) -> Result<(), SimCliError> {
+    if out.exists() {
+        std::fs::remove_dir(out).map_err(io_error(out))?;
+    }
+    std::fs::rename(partial, out).map_err(io_error(out))
+}
+
+fn progress_bar(shown: bool, total: usize) -> ProgressBar {
+    if !shown {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total as u64);
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}  {msg}")
+    {
+        bar.set_style(style);
+    }
+    bar
 }
 
 /// Copies the lines of a `label_02` file whose frame is in `frames`, unchanged.
@@ -382,20 +422,41 @@ fn preview_frame(sim: &KittiResim, frames: &[usize]) -> (usize, Option<LabelledO
 fn preview(sim: &KittiResim, calib: &Calib, frames: &[usize]) -> RgbImage {
     let (k, target) = preview_frame(sim, frames);
     let frame = sim.render(k);
-    let mut camera = frame.image.clone();
+    compose_preview(
+        &frame.image,
+        calib,
+        &frame.scan,
+        sim.objects(k),
+        target,
+        (4.0, 40.0),
+    )
+}
+
+/// The preview picture of one frame (see [`preview`]); `depths` colour the
+/// projected points from red (near) to blue (far).
+fn compose_preview(
+    image: &RgbImage,
+    calib: &Calib,
+    scan: &Scan,
+    objects: &[LabelledObject],
+    target: Option<LabelledObject>,
+    depths: (f32, f32),
+) -> RgbImage {
+    let frame = scan;
+    let mut camera = image.clone();
     let is_target =
         |o: &Owner| matches!((o, target), (Owner::Track(id), Some(t)) if *id == t.track_id);
-    for (p, o) in frame.scan.points.iter().zip(&frame.scan.owners) {
+    for (p, o) in frame.points.iter().zip(&frame.owners) {
         if let pvtrack_geometry::Projection::InFront { u, v, depth } = calib.project(p.position()) {
             let colour = if is_target(o) {
                 Rgb([255, 255, 255])
             } else {
-                depth_colour(depth, 4.0, 40.0)
+                depth_colour(depth, depths.0, depths.1)
             };
             draw_dot(&mut camera, u, v, 0, colour);
         }
     }
-    for o in sim.objects(k) {
+    for o in objects {
         let colour = if Some(o.track_id) == target.map(|t| t.track_id) {
             TARGET
         } else {
@@ -409,10 +470,10 @@ fn preview(sim: &KittiResim, calib: &Calib, frames: &[usize]) -> RgbImage {
         pixels_per_metre: 8.0,
     };
     let mut overview = bev.canvas(10.0);
-    bev.draw_points(&mut overview, &frame.scan.points, 0, |p| {
+    bev.draw_points(&mut overview, &frame.points, 0, |p| {
         depth_colour(p.z, -1.8, 1.5)
     });
-    for o in sim.objects(k) {
+    for o in objects {
         let colour = if Some(o.track_id) == target.map(|t| t.track_id) {
             TARGET
         } else {
@@ -423,13 +484,8 @@ fn preview(sim: &KittiResim, calib: &Calib, frames: &[usize]) -> RgbImage {
     bev.draw_ego(&mut overview, 2.0, Rgb([255, 255, 255]));
     let mut panels = vec![overview];
     if let Some(t) = target {
-        panels.push(close_bev(
-            &t.bbox,
-            &frame.scan.points,
-            &frame.scan.owners,
-            t.track_id,
-        ));
-        panels.push(close_up(&frame.image, calib, &t.bbox));
+        panels.push(close_bev(&t.bbox, &frame.points, &frame.owners, t.track_id));
+        panels.push(close_up(image, calib, &t.bbox));
     }
     let below_h = panels.iter().map(|p| p.height()).max().unwrap_or(0);
     let below_w: u32 = panels.iter().map(|p| p.width()).sum();
@@ -482,4 +538,166 @@ fn close_up(image: &RgbImage, calib: &Calib, b: &Box3) -> RgbImage {
     let scale = 400.0 / crop.height().max(1) as f32;
     let (nw, nh) = (((crop.width() as f32 * scale) as u32).clamp(1, 800), 400);
     image::imageops::resize(&crop, nw, nh, image::imageops::FilterType::Nearest)
+}
+
+/// Arguments of `pvtrack sim robot`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct SimRobotArgs {
+    /// One of: open-field, slope, grove, corridor, crowd-crossing, night, stairs.
+    #[arg(long)]
+    pub scenario: String,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The output folder (must not exist yet, or be empty).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// LiDAR pattern: vlp16 (16 beams) or qt64 (64 beams).
+    #[arg(long, default_value = "vlp16")]
+    pub lidar: RobotLidar,
+    /// LiDAR frames (10 Hz) to simulate.
+    #[arg(long, default_value_t = 100)]
+    pub frames: usize,
+    /// Also write `preview/0000.png`.
+    #[arg(long)]
+    pub preview: bool,
+}
+
+/// The robot scene's only sequence number in the KITTI layout.
+const ROBOT_SCENE: u32 = 0;
+
+/// What `odometry/0000.txt` holds, written as its header.
+const ODOMETRY_HEADER: &str = "\
+# Robot odometry and IMU, one line per LiDAR frame (10 Hz) of the KITTI folder beside it.
+# frame: LiDAR frame index; time_s: seconds since the start; dropped: 1 if the LiDAR lost
+#   this frame (no velodyne file, no labels); vx_mps, vy_mps: body-frame velocity (forward,
+#   left); yaw_rate_rps: rad/s about +z; roll_rad (about +x), pitch_rad (about +y, positive =
+#   nose down): IMU attitude of the LiDAR, rigidly mounted on the body; x_m y_m z_m yaw_rad:
+#   world pose of the LiDAR (the world is fixed and gravity-aligned).
+# Scans (velodyne/) are in the tilted sensor frame: R = Rz(yaw)·Ry(pitch)·Rx(roll) maps them
+#   into the world; labels (label_02/) are yaw-only boxes in the same sensor frame.
+# frame time_s dropped vx_mps vy_mps yaw_rate_rps roll_rad pitch_rad x_m y_m z_m yaw_rad
+";
+
+fn odometry_line(k: usize, dropped: bool, o: &Odometry) -> String {
+    let [x, y, z, yaw] = o.pose;
+    format!(
+        "{k} {:.4} {} {:.4} {:.4} {:.4} {:.5} {:.5} {x:.4} {y:.4} {z:.4} {yaw:.5}\n",
+        o.time, dropped as u8, o.vx, o.vy, o.yaw_rate, o.roll, o.pitch
+    )
+}
+
+/// Simulates a robot scene into `args.out`: the KITTI tracking layout for
+/// scene 0000 (`velodyne/`, `image_02/` = the camera frame nearest each scan,
+/// `calib/`, `label_02/`), plus `camera_30hz/0000/` (every camera frame and
+/// `timestamps.txt`), `odometry/0000.txt` and `scenario.txt`.
+pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCliError> {
+    let scenario = Scenario::named(&args.scenario).map_err(SimCliError::Robot)?;
+    let sim =
+        RobotSim::new(scenario, args.lidar, args.frames, args.seed).map_err(SimCliError::Robot)?;
+    refuse_occupied(&args.out)?;
+    let partial = start_partial(&args.out)?;
+    let out = TrackingDir::new(&partial);
+    let calib = sim.calib();
+    write_calib(&out.calib_path(ROBOT_SCENE), &calib)?;
+    let cameras = sim.camera_frame_count();
+    let bar = progress_bar(progress, args.frames + cameras);
+    let cam_dir = partial
+        .join("camera_30hz")
+        .join(format!("{ROBOT_SCENE:04}"));
+    (0..cameras)
+        .into_par_iter()
+        .try_for_each(|j| -> Result<(), SimCliError> {
+            write_image(&cam_dir.join(format!("{j:06}.png")), &sim.camera_image(j))?;
+            bar.inc(1);
+            Ok(())
+        })?;
+    let stamps: String = (0..cameras)
+        .map(|j| format!("{j} {:.6}\n", sim.camera_time(j)))
+        .collect();
+    write_text(&cam_dir.join("timestamps.txt"), &stamps)?;
+    let frames: Vec<_> = (0..args.frames)
+        .into_par_iter()
+        .map(|k| -> Result<_, SimCliError> {
+            let f = sim.lidar_frame(k);
+            if let Some(scan) = &f.scan {
+                write_velodyne(&out.velodyne_path(ROBOT_SCENE, k as u32), &scan.points)?;
+                let from = cam_dir.join(format!("{:06}.png", sim.camera_frame_near(k)));
+                let to = out.image_path(ROBOT_SCENE, k as u32);
+                if let Some(dir) = to.parent() {
+                    std::fs::create_dir_all(dir).map_err(io_error(dir))?;
+                }
+                std::fs::copy(&from, &to).map_err(io_error(&to))?;
+            }
+            bar.inc(1);
+            Ok(f)
+        })
+        .collect::<Result<_, _>>()?;
+    bar.finish_and_clear();
+    let mut labels = Vec::new();
+    let mut odometry = String::from(ODOMETRY_HEADER);
+    let mut points = 0;
+    for f in &frames {
+        odometry.push_str(&odometry_line(f.index, f.scan.is_none(), &f.odometry));
+        let Some(scan) = &f.scan else { continue };
+        points += scan.points.len();
+        for o in &f.objects {
+            // Only people in front of the camera get a KITTI label (it needs a 2D box).
+            let category = Category::Pedestrian;
+            if let Ok(label) =
+                Label::from_lidar_box(category, &o.bbox, &calib, Rectification::Ignore)
+            {
+                labels.push(TrackLabel {
+                    frame: f.index as u32,
+                    track_id: o.track_id,
+                    label,
+                });
+            }
+        }
+    }
+    write_label_02(&out.label_path(ROBOT_SCENE), &labels)?;
+    write_text(
+        &partial
+            .join("odometry")
+            .join(format!("{ROBOT_SCENE:04}.txt")),
+        &odometry,
+    )?;
+    let dropped = frames.iter().filter(|f| f.scan.is_none()).count();
+    let about = format!(
+        "{}lidar = {:?}\nseed = {}\nlidar_frames = {}\ncamera_frames = {cameras}\n\
+         lidar_period_s = {LIDAR_PERIOD}\ncamera_period_s = {CAMERA_PERIOD:.6}\ndropped_frames = {dropped}\n",
+        sim.scenario().describe(),
+        args.lidar,
+        args.seed,
+        args.frames,
+    );
+    write_text(&partial.join("scenario.txt"), &about)?;
+    let mut report = SimReport {
+        frames: args.frames,
+        points,
+        previews: Vec::new(),
+    };
+    // The preview shows the first frame with a scan from the middle on.
+    let middle = frames.iter().skip(frames.len() / 2).chain(frames.iter());
+    if let Some((f, scan)) = middle
+        .filter_map(|f| f.scan.as_ref().map(|s| (f, s)))
+        .next()
+        .filter(|_| args.preview)
+    {
+        let image = sim.camera_image(sim.camera_frame_near(f.index));
+        let target = f.objects.iter().find(|o| o.track_id == TARGET_ID).copied();
+        let picture = compose_preview(&image, &calib, scan, &f.objects, target, (0.5, 10.0));
+        let name = format!("{ROBOT_SCENE:04}.png");
+        write_image(&partial.join("preview").join(&name), &picture)?;
+        report.previews.push(args.out.join("preview").join(name));
+    }
+    finish_partial(&partial, &args.out)?;
+    Ok(report)
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), SimCliError> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(io_error(dir))?;
+    }
+    std::fs::write(path, text).map_err(|e| SimCliError::Kitti(KittiError::io(path, e)))
 }
