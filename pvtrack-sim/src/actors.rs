@@ -7,6 +7,7 @@ use pvtrack_geometry::{Box3, Vec3};
 
 use crate::rng::Rng;
 use crate::shapes::{Material, Pose2, Primitive, Shape};
+pub use crate::vehicles::{paint_for_track, vehicle};
 
 /// The kinds of labelled objects (KITTI's classes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -88,18 +89,8 @@ const CLOTHES: [(u8, u8, u8); 12] = [
     (130, 90, 60),
     (170, 40, 110),
 ];
-const PAINTS: [(u8, u8, u8); 8] = [
-    (200, 200, 205),
-    (25, 25, 30),
-    (150, 20, 25),
-    (30, 55, 120),
-    (120, 125, 130),
-    (235, 235, 235),
-    (60, 90, 60),
-    (170, 140, 90),
-];
 
-fn pick(rng: &mut Rng, table: &[(u8, u8, u8)], reflectance: f32) -> Material {
+pub(crate) fn pick(rng: &mut Rng, table: &[(u8, u8, u8)], reflectance: f32) -> Material {
     let (r, g, b) = table[(rng.next_u64() % table.len() as u64) as usize];
     // A little per-person variation around the palette colour.
     let jitter = |c: u8, rng: &mut Rng| (c as f32 * rng.range(0.85, 1.1)).clamp(0.0, 255.0) as u8;
@@ -197,7 +188,7 @@ fn capsule(a: Vec3, b: Vec3, radius: f32, material: Material) -> Primitive {
     }
 }
 
-fn ellipsoid(center: Vec3, radii: Vec3, material: Material) -> Primitive {
+pub(crate) fn ellipsoid(center: Vec3, radii: Vec3, material: Material) -> Primitive {
     Primitive {
         shape: Shape::Ellipsoid {
             center,
@@ -208,7 +199,7 @@ fn ellipsoid(center: Vec3, radii: Vec3, material: Material) -> Primitive {
     }
 }
 
-fn cuboid(center: Vec3, half: Vec3, material: Material) -> Primitive {
+pub(crate) fn cuboid(center: Vec3, half: Vec3, material: Material) -> Primitive {
     Primitive {
         shape: Shape::Cuboid {
             center,
@@ -289,7 +280,7 @@ fn push_leg(
 }
 
 /// Moves box-local primitives (origin at the box bottom centre) into the box's frame.
-fn place(local: &mut [Primitive], b: &Box3) -> Vec<Primitive> {
+pub(crate) fn place(local: &mut [Primitive], b: &Box3) -> Vec<Primitive> {
     let pose = Pose2 {
         x: b.center[0],
         y: b.center[1],
@@ -492,99 +483,6 @@ fn two_bone_knee(hip: Vec3, foot: Vec3, thigh: f32, shin: f32) -> Vec3 {
     hip + dir * along + side * off
 }
 
-/// A vehicle filling box `b`, painted `paint`.
-pub fn vehicle(b: &Box3, class: ObjectClass, paint: Material) -> Vec<Primitive> {
-    let (l, w, h) = (b.l, b.w, b.h);
-    let glass = Material::rgb(40, 50, 60, 0.08);
-    let tyre = Material::rgb(18, 18, 18, 0.06);
-    let mut local = Vec::with_capacity(8);
-    let wheel_r = (0.22 * h).clamp(0.28, 0.55);
-    let clearance = 0.45 * wheel_r;
-    match class {
-        ObjectClass::Car => {
-            let belt = 0.55 * h;
-            local.push(cuboid(
-                Vec3::new(0.0, 0.0, 0.5 * (clearance + belt)),
-                Vec3::new(0.5 * l, 0.5 * w, 0.5 * (belt - clearance)),
-                paint,
-            ));
-            local.push(cuboid(
-                Vec3::new(-0.06 * l, 0.0, 0.5 * (belt + h)),
-                Vec3::new(0.26 * l, 0.46 * w, 0.5 * (h - belt)),
-                glass,
-            ));
-            local.push(cuboid(
-                Vec3::new(-0.06 * l, 0.0, h - 0.03),
-                Vec3::new(0.24 * l, 0.44 * w, 0.03),
-                paint,
-            ));
-        }
-        ObjectClass::Van | ObjectClass::Truck => {
-            let cab_l = if class == ObjectClass::Van {
-                0.22 * l
-            } else {
-                0.25 * l
-            };
-            let nose_h = if class == ObjectClass::Van {
-                0.5 * h
-            } else {
-                0.8 * h
-            };
-            let back_l = l - cab_l;
-            local.push(cuboid(
-                Vec3::new(-0.5 * l + 0.5 * back_l, 0.0, 0.5 * (clearance + h)),
-                Vec3::new(0.5 * back_l, 0.5 * w, 0.5 * (h - clearance)),
-                paint,
-            ));
-            local.push(cuboid(
-                Vec3::new(0.5 * l - 0.5 * cab_l, 0.0, 0.5 * (clearance + nose_h)),
-                Vec3::new(0.5 * cab_l, 0.48 * w, 0.5 * (nose_h - clearance)),
-                paint,
-            ));
-            local.push(cuboid(
-                Vec3::new(0.5 * l - cab_l - 0.01, 0.0, 0.5 * (nose_h + 0.92 * h)),
-                Vec3::new(0.02, 0.44 * w, 0.5 * (0.92 * h - nose_h)),
-                glass,
-            ));
-        }
-        _ => {
-            // Trams and miscellaneous objects: one solid with a window band for trams.
-            local.push(cuboid(
-                Vec3::new(0.0, 0.0, 0.5 * (clearance + h)),
-                Vec3::new(0.5 * l, 0.5 * w, 0.5 * (h - clearance)),
-                paint,
-            ));
-            if class == ObjectClass::Tram {
-                local.push(cuboid(
-                    Vec3::new(0.0, 0.0, 0.7 * h),
-                    Vec3::new(0.49 * l, 0.51 * w, 0.12 * h),
-                    glass,
-                ));
-            }
-            if class == ObjectClass::Misc {
-                return place(&mut local, b);
-            }
-        }
-    }
-    let axle_x = 0.5 * l - 1.1 * wheel_r - 0.05 * l;
-    for x in [axle_x, -axle_x] {
-        for y in [0.5 * w - 0.12, -0.5 * w + 0.12] {
-            local.push(ellipsoid(
-                Vec3::new(x, y, wheel_r),
-                Vec3::new(wheel_r, 0.12, wheel_r),
-                tyre,
-            ));
-        }
-    }
-    place(&mut local, b)
-}
-
-/// The paint of vehicle track `track_id` under `seed`.
-pub fn paint_for_track(seed: u64, track_id: i32) -> Material {
-    let mut rng = Rng::new(&[seed, 0xCA5, track_id as u64]);
-    pick(&mut rng, &PAINTS, 0.55)
-}
-
 /// Solids for any labelled object.
 pub fn object_solids(
     class: ObjectClass,
@@ -602,7 +500,7 @@ pub fn object_solids(
             &Appearance::for_track(seed, track_id),
             paint_for_track(seed, track_id),
         ),
-        _ => vehicle(b, class, paint_for_track(seed, track_id)),
+        _ => crate::vehicles::vehicle(b, class, paint_for_track(seed, track_id)),
     }
 }
 

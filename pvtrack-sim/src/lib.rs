@@ -12,6 +12,7 @@ pub mod actors;
 pub mod rng;
 pub mod scene;
 pub mod shapes;
+pub mod vehicles;
 
 pub use actors::{Appearance, Gait, ObjectClass};
 pub use scene::{FrameScene, Ground, Owner};
@@ -27,6 +28,7 @@ pub mod world;
 pub use error::SimError;
 pub use resim::{KittiResim, LabelledObject, SceneInput, SimFrame};
 pub mod robot;
+mod robot_world;
 pub mod scenario;
 pub use robot::{RobotFrame, RobotLidar, RobotSim};
 pub use scenario::{Scenario, SCENARIOS};

@@ -18,7 +18,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate sensors: re-sense KITTI labels (`sim kitti`).
+    /// Simulate sensors: re-sense KITTI labels (`sim kitti`) or a robot following a person (`sim robot`).
     Sim(pvtrack_std::sim_cli::SimArgs),
     /// Tracklets and frames per category of a KITTI tracking folder (labels only).
     KittiInfo(pvtrack_std::kitti::KittiInfoArgs),
