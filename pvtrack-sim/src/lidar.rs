@@ -11,11 +11,34 @@ use crate::shapes::Ray;
 /// Azimuth bins of the broad phase (0.5° each).
 const SECTORS: usize = 720;
 
+/// Pandar QT64 per-laser elevations, degrees (laser 1 first), from the
+/// sensor's calibration file `PandarQT64.csv` in tier4/nebula (Apache-2.0).
+const QT64_ELEVATIONS: [f32; 64] = [
+    -52.121, -49.785, -47.577, -45.477, -43.465, -41.528, -39.653, -37.831, -36.055, -34.320,
+    -32.619, -30.950, -29.308, -27.690, -26.094, -24.517, -22.964, -21.420, -19.889, -18.372,
+    -16.865, -15.368, -13.880, -12.399, -10.925, -9.457, -7.994, -6.535, -5.079, -3.626, -2.175,
+    -0.725, 0.725, 2.175, 3.626, 5.079, 6.534, 7.993, 9.456, 10.923, 12.397, 13.877, 15.365,
+    16.861, 18.368, 19.885, 21.415, 22.959, 24.524, 26.101, 27.697, 29.315, 30.957, 32.627, 34.328,
+    36.064, 37.840, 39.662, 41.537, 43.475, 45.487, 47.587, 49.795, 52.133,
+];
+
+/// Pandar QT64 per-laser azimuth offsets, degrees, from the same file.
+const QT64_AZIMUTHS: [f32; 64] = [
+    8.736, 8.314, 7.964, 7.669, 7.417, 7.198, 7.007, 6.838, 6.688, 6.554, 6.434, 6.326, 6.228,
+    6.140, 6.059, 5.987, -5.270, -5.216, -5.167, -5.123, -5.083, -5.047, -5.016, -4.988, -4.963,
+    -4.942, -4.924, -4.910, -4.898, -4.889, -4.884, -4.881, 5.493, 5.496, 5.502, 5.512, 5.525,
+    5.541, 5.561, 5.584, 5.611, 5.642, 5.676, 5.716, 5.759, 5.808, 5.862, 5.921, -5.330, -5.396,
+    -5.469, -5.550, -5.640, -5.740, -5.850, -5.974, -6.113, -6.269, -6.447, -6.651, -6.887, -7.163,
+    -7.493, -7.892,
+];
+
 /// A spinning LiDAR: one column of beams fired every `azimuth_step`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LidarModel {
     /// Beam elevations, degrees, in firing order (ring order of the output).
     pub elevations_deg: Vec<f32>,
+    /// Per-beam azimuth offsets, degrees (empty: all beams fire at the column's azimuth).
+    pub azimuth_offsets_deg: Vec<f32>,
     /// Columns per revolution.
     pub columns: u32,
     /// Returns nearer than this (metres) are dropped (the vehicle's own body).
@@ -38,6 +61,7 @@ impl LidarModel {
         let lower = (0..32).map(|i| -8.83 - i as f32 * 0.5);
         Self {
             elevations_deg: upper.chain(lower).collect(),
+            azimuth_offsets_deg: Vec::new(),
             columns: 2083,
             min_range: 2.0,
             max_range: 120.0,
@@ -55,6 +79,7 @@ impl LidarModel {
         ];
         Self {
             elevations_deg: ORDER.to_vec(),
+            azimuth_offsets_deg: Vec::new(),
             columns: 1800,
             min_range: 0.4,
             max_range: 100.0,
@@ -63,19 +88,12 @@ impl LidarModel {
         }
     }
 
-    /// Hesai Pandar QT64: 64 beams over −52.1° … +52.6° (denser near the
-    /// horizon), 600 columns per turn at 10 Hz (0.6°), ±3 cm, 0.1–20 m.
+    /// Hesai Pandar QT64 with its real per-laser elevations (−52.1° … +52.1°)
+    /// and azimuth offsets, 600 columns per turn at 10 Hz (0.6°), ±3 cm, 0.1–30 m.
     pub fn qt64() -> Self {
-        // Nonuniform like the QT64's table: 1.5° steps at the edges, ~1.1° near 0°.
-        let elevations = (0..64)
-            .map(|i| {
-                let u = (i as f32 / 63.0) * 2.0 - 1.0; // −1 … 1
-                52.35 * (0.62 * u + 0.38 * u * u * u) + 0.25
-            })
-            .rev()
-            .collect();
         Self {
-            elevations_deg: elevations,
+            elevations_deg: QT64_ELEVATIONS.to_vec(),
+            azimuth_offsets_deg: QT64_AZIMUTHS.to_vec(),
             columns: 600,
             min_range: 0.1,
             max_range: 30.0,
@@ -147,18 +165,23 @@ fn sector_of(dir: Vec3) -> usize {
 pub fn scan(model: &LidarModel, scene: &FrameScene, mount: &Mount, keys: &[u64]) -> Scan {
     let lists = sector_lists(scene, mount.origin);
     let base = crate::rng::hash(keys);
-    let beams: Vec<(f32, f32)> = model
+    let beams: Vec<(f32, f32, f32)> = model
         .elevations_deg
         .iter()
-        .map(|e| e.to_radians().sin_cos())
+        .enumerate()
+        .map(|(i, e)| {
+            let (s, c) = e.to_radians().sin_cos();
+            let offset = model.azimuth_offsets_deg.get(i).copied().unwrap_or(0.0);
+            (s, c, offset.to_radians())
+        })
         .collect();
     let columns: Vec<Vec<(Point, Owner)>> = (0..model.columns)
         .into_par_iter()
         .map(|col| {
-            let az = col as f32 * core::f32::consts::TAU / model.columns as f32;
-            let (saz, caz) = az.sin_cos();
+            let column_az = col as f32 * core::f32::consts::TAU / model.columns as f32;
             let mut out = Vec::with_capacity(beams.len());
-            for (ring, &(sel, cel)) in beams.iter().enumerate() {
+            for (ring, &(sel, cel, offset)) in beams.iter().enumerate() {
+                let (saz, caz) = (column_az + offset).sin_cos();
                 let local = Vec3::new(cel * caz, cel * saz, sel);
                 let ray = Ray {
                     origin: mount.origin,
@@ -226,7 +249,13 @@ mod tests {
         let min = m.elevations_deg.iter().cloned().fold(f32::MAX, f32::min);
         assert!((max - 2.0).abs() < 1e-3 && (min + 24.33).abs() < 1e-2);
         assert_eq!(LidarModel::vlp16().elevations_deg.len(), 16);
-        assert_eq!(LidarModel::qt64().elevations_deg.len(), 64);
+        let qt = LidarModel::qt64();
+        assert_eq!(
+            (qt.elevations_deg.len(), qt.azimuth_offsets_deg.len()),
+            (64, 64)
+        );
+        let top = qt.elevations_deg.iter().cloned().fold(f32::MIN, f32::max);
+        assert!((qt.elevations_deg[0] + 52.121).abs() < 1e-3 && top > 52.0);
     }
 
     #[test]
