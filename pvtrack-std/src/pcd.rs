@@ -8,6 +8,10 @@ use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Most elements (sum of `COUNT`) a point may have: far above any real
+/// cloud, low enough that a hostile header cannot make us allocate much.
+pub const MAX_ELEMENTS: usize = 4096;
+
 /// Scalar kind of a field (`TYPE` line).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PcdType {
@@ -175,6 +179,15 @@ impl Pcd {
                 kind,
                 count,
             });
+        }
+        let total = fields
+            .iter()
+            .try_fold(0usize, |sum, f| sum.checked_add(f.count));
+        if total.is_none_or(|n| n > MAX_ELEMENTS) {
+            return Err((
+                line_no,
+                format!("more than {MAX_ELEMENTS} elements per point"),
+            ));
         }
         let elements: Vec<(PcdType, usize)> = fields
             .iter()
@@ -380,5 +393,11 @@ mod tests {
             Pcd::parse(b"FIELDS x\nSIZE 4\nTYPE F\nPOINTS 1\nDATA binary_compressed\n").is_err()
         );
         assert!(Pcd::parse(b"").is_err());
+        // A COUNT in the billions is refused before anything is allocated.
+        let huge = b"FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 501111111111\nPOINTS 2\nDATA ascii\n";
+        assert!(Pcd::parse(huge)
+            .unwrap_err()
+            .1
+            .contains("elements per point"));
     }
 }
