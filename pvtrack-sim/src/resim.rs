@@ -18,6 +18,12 @@ use crate::SimError;
 
 /// KITTI's frame period, seconds.
 pub const FRAME_PERIOD: f32 = 0.1;
+/// Largest label box side accepted, metres (a tram is ~30 m).
+pub const MAX_OBJECT_SIZE: f32 = 50.0;
+/// Farthest label box centre accepted, metres from the sensor.
+pub const MAX_OBJECT_DISTANCE: f32 = 1000.0;
+/// Most frames a scene may have.
+pub const MAX_FRAMES: usize = 100_000;
 /// KITTI's colour image size.
 pub const KITTI_IMAGE_SIZE: (u32, u32) = (1242, 375);
 
@@ -69,10 +75,17 @@ impl KittiResim {
     pub fn new(input: SceneInput, seed: u64) -> Result<Self, SimError> {
         for (frame, objects) in input.frames.iter().enumerate() {
             for o in objects {
-                o.bbox.validate().map_err(|_| SimError::InvalidBox {
-                    frame,
-                    track_id: o.track_id,
-                })?;
+                let b = &o.bbox;
+                // Finite and positive, and of a size and place a street can hold.
+                let sane = b.validate().is_ok()
+                    && b.w.max(b.l).max(b.h) <= MAX_OBJECT_SIZE
+                    && b.center.iter().all(|c| c.abs() <= MAX_OBJECT_DISTANCE);
+                if !sane {
+                    return Err(SimError::InvalidBox {
+                        frame,
+                        track_id: o.track_id,
+                    });
+                }
             }
         }
         let (w, h) = KITTI_IMAGE_SIZE;

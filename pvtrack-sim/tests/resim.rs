@@ -165,3 +165,17 @@ fn a_broken_box_is_named() {
         "label of track 7 in frame 2 has an invalid box"
     );
 }
+
+#[test]
+fn absurd_boxes_are_refused_not_simulated() {
+    let mut input = scene(2);
+    input.frames[1][0].bbox.h = 1e30;
+    assert!(KittiResim::new(input, 1).is_err());
+    let mut input = scene(2);
+    input.frames[0][1].bbox.center[0] = 1e9;
+    let err = KittiResim::new(input, 1).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "label of track 7 in frame 0 has an invalid box"
+    );
+}

@@ -225,13 +225,24 @@ fn object_class(c: &Category) -> ObjectClass {
     }
 }
 
-/// The simulator's input for one scene's labels (frames 0 … last labelled frame).
-pub fn scene_input(calib: Calib, labels: &[TrackLabel]) -> SceneInput {
+/// The simulator's input for one scene's labels (frames 0 … last labelled frame);
+/// refuses a frame number past [`pvtrack_sim::resim::MAX_FRAMES`].
+pub fn scene_input(calib: Calib, labels: &[TrackLabel]) -> Result<SceneInput, SimError> {
     let count = labels
         .iter()
         .map(|t| t.frame as usize + 1)
         .max()
         .unwrap_or(0);
+    if count > pvtrack_sim::resim::MAX_FRAMES {
+        return Err(SimError::BadParameter {
+            name: "frame",
+            reason: format!(
+                "frame {} is past the {}-frame limit",
+                count - 1,
+                pvtrack_sim::resim::MAX_FRAMES
+            ),
+        });
+    }
     let mut frames = vec![Vec::new(); count];
     for t in labels {
         frames[t.frame as usize].push(LabelledObject {
@@ -240,7 +251,7 @@ pub fn scene_input(calib: Calib, labels: &[TrackLabel]) -> SceneInput {
             bbox: t.label.to_lidar_box(&calib, Rectification::Ignore),
         });
     }
-    SceneInput { calib, frames }
+    Ok(SceneInput { calib, frames })
 }
 
 /// `<out>.partial`, next to `out`.
@@ -272,7 +283,8 @@ pub fn sim_kitti(args: &SimKittiArgs, progress: bool) -> Result<SimReport, SimCl
         let labels = read_label_02(&label_path)?;
         let raw =
             std::fs::read_to_string(&label_path).map_err(|e| KittiError::io(&label_path, e))?;
-        let sim_input = scene_input(calib, &labels);
+        let sim_input =
+            scene_input(calib, &labels).map_err(|source| SimCliError::Sim { scene, source })?;
         let count = sim_input.frames.len();
         let range = args.frames.unwrap_or(FrameRange {
             first: 0,

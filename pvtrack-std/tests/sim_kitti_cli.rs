@@ -101,7 +101,8 @@ fn real_pedestrians_points_sit_in_their_boxes_and_on_their_pixels() {
     let input = scene_input(
         calib,
         &read_label_02(&labels.join("label_02/0017.txt")).unwrap(),
-    );
+    )
+    .unwrap();
     let sim = KittiResim::new(input, 9).unwrap();
     let frame = 10;
     let out = sim.render(frame);
@@ -149,7 +150,10 @@ fn real_pedestrians_points_sit_in_their_boxes_and_on_their_pixels() {
         hits += landed;
     }
     // LiDAR and camera sit 0.27 m apart: a few points hide behind another person.
-    assert!(hits * 100 >= checked * 90, "{hits} of {checked} points landed on their person");
+    assert!(
+        hits * 100 >= checked * 90,
+        "{hits} of {checked} points landed on their person"
+    );
     assert!(checked > 50, "only {checked} pedestrian points checked");
 }
 
@@ -171,6 +175,15 @@ fn a_broken_label_line_is_named_with_its_file_and_line() {
     assert!(text.contains("label_02/0000.txt:6"), "{text}");
     assert!(text.contains("length"), "{text}");
     assert!(!out.exists() && !tmp.path().join("out.partial").exists());
+    // A frame number far past any real scene is refused, not allocated.
+    lines.pop();
+    lines.push("200000 3 Pedestrian 0 0 -2.5 1106 166 1204 323 1.71 0.76 0.97 6.3 1.6 8.4 -1.9");
+    std::fs::write(input.join("label_02/0000.txt"), lines.join("\n")).unwrap();
+    let err = sim_kitti(&args(&input, 0, "0-1", &out), false).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "scene 0000: bad frame: frame 200000 is past the 100000-frame limit"
+    );
 }
 
 #[test]
