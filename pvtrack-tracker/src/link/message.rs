@@ -190,3 +190,57 @@ pub struct FaultReport {
     /// A count or identifier qualifying the code.
     pub detail: u32,
 }
+
+impl From<crate::TrackState> for TrackState {
+    fn from(s: crate::TrackState) -> Self {
+        match s {
+            crate::TrackState::Tracking => Self::Tracking,
+            crate::TrackState::Compensating => Self::Compensating,
+            crate::TrackState::Lost => Self::Lost,
+        }
+    }
+}
+
+impl From<TrackState> for crate::TrackState {
+    fn from(s: TrackState) -> Self {
+        match s {
+            TrackState::Tracking => Self::Tracking,
+            TrackState::Compensating => Self::Compensating,
+            TrackState::Lost => Self::Lost,
+        }
+    }
+}
+
+impl From<Odometry> for crate::Odometry {
+    /// The planar motion and attitude the tracker uses (vertical velocity
+    /// and the time stamp are the caller's to use).
+    fn from(o: Odometry) -> Self {
+        Self {
+            vx: o.velocity[0],
+            vy: o.velocity[1],
+            yaw_rate: o.yaw_rate,
+            roll: o.roll,
+            pitch: o.pitch,
+        }
+    }
+}
+
+impl TargetState {
+    /// The message for one tracker answer: scan number `seq` taken at
+    /// `time_us`, with the target's estimated `velocity`.
+    pub fn from_output(
+        seq: u32,
+        time_us: u64,
+        output: &crate::TrackOutput,
+        velocity: [f32; 3],
+    ) -> Self {
+        Self {
+            seq,
+            time_us,
+            bbox: output.bbox.into(),
+            velocity,
+            confidence: output.confidence,
+            state: output.state.into(),
+        }
+    }
+}

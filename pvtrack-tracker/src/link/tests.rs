@@ -289,3 +289,36 @@ fn clock_wrap_around_is_not_a_timeout() {
         .collect();
     assert_eq!(outs, [Ok(target(4))]);
 }
+
+#[test]
+fn tracker_types_convert_to_and_from_the_wire() {
+    for s in [
+        crate::TrackState::Tracking,
+        crate::TrackState::Compensating,
+        crate::TrackState::Lost,
+    ] {
+        assert_eq!(crate::TrackState::from(TrackState::from(s)), s);
+    }
+    let out = crate::TrackOutput {
+        bbox: pvtrack_geometry::Box3::new([1.0, 2.0, 0.0], 0.5, 0.6, 1.7, 0.3),
+        confidence: 0.8,
+        state: crate::TrackState::Compensating,
+    };
+    let t = TargetState::from_output(4, 400_000, &out, [0.5, 0.0, 0.0]);
+    assert_eq!(pvtrack_geometry::Box3::from(t.bbox), out.bbox);
+    assert_eq!(
+        (t.seq, t.state, t.confidence),
+        (4, TrackState::Compensating, 0.8)
+    );
+    let o = crate::Odometry::from(Odometry {
+        time_us: 1,
+        velocity: [1.0, 0.2, 0.0],
+        yaw_rate: 0.1,
+        roll: 0.01,
+        pitch: 0.02,
+    });
+    assert_eq!(
+        (o.vx, o.vy, o.yaw_rate, o.roll, o.pitch),
+        (1.0, 0.2, 0.1, 0.01, 0.02)
+    );
+}
