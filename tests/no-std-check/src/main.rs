@@ -38,6 +38,50 @@ fn nn_check(x: f32) -> f32 {
     out.data()[0] + opened
 }
 
+/// A target state framed for the robot link into a static buffer, decoded
+/// back by the stream decoder, and cut into CAN segments and reassembled:
+/// pulls the link's postcard, COBS and CRC code into the link check.
+fn link_check(b: &Box3) -> f32 {
+    use pvtrack_tracker::link::{
+        can, encode_frame, encode_wire, FrameDecoder, Message, Reassembler, TargetState,
+        TrackState, MAX_FRAME_LEN, WIRE_CAPACITY,
+    };
+    static mut WIRE: [u8; WIRE_CAPACITY + 2] = [0; WIRE_CAPACITY + 2];
+    let msg = Message::Target(TargetState {
+        seq: 1,
+        time_us: 100_000,
+        bbox: (*b).into(),
+        velocity: [1.0, 0.0, 0.0],
+        confidence: 0.9,
+        state: TrackState::Tracking,
+    });
+    // SAFETY: the only reference to WIRE, taken once on this single thread
+    // (no interrupt handler touches it).
+    let wire = unsafe { &mut *core::ptr::addr_of_mut!(WIRE) };
+    let Ok(len) = encode_wire(&msg, wire) else {
+        return -1.0;
+    };
+    let mut decoder = FrameDecoder::new();
+    let mut accepted = 0.0;
+    for &byte in &wire[..len] {
+        if let Some(Ok(_)) = decoder.push(byte) {
+            accepted += 1.0;
+        }
+    }
+    let mut raw = [0u8; MAX_FRAME_LEN];
+    let Ok(raw_len) = encode_frame(&msg, &mut raw) else {
+        return -1.0;
+    };
+    let mut reassembler = Reassembler::new(50);
+    let _ = can::segment(&raw[..raw_len], can::CLASSIC_SEGMENT, false, |seg| {
+        if let Some(Ok(_)) = reassembler.push(seg, 0) {
+            accepted += 1.0;
+        }
+        Ok::<(), ()>(())
+    });
+    accepted
+}
+
 #[panic_handler]
 fn panic(_info: &PanicInfo) -> ! {
     loop {}
@@ -51,7 +95,7 @@ pub extern "C" fn _start() -> ! {
     let local = b.to_local(&p);
     let mut ope = Ope::new();
     ope.add(local.x, local.y);
-    let s = ope.success() + nn_check(local.x);
+    let s = ope.success() + nn_check(local.x) + link_check(&b);
     // Keep the result observable so nothing is optimised away.
     unsafe { core::ptr::write_volatile(0x2000_0000 as *mut f32, s) };
     loop {}
