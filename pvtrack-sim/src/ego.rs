@@ -26,13 +26,18 @@ fn weight(class: ObjectClass) -> f32 {
     if class.is_vehicle() || class == ObjectClass::Misc {
         1.0
     } else {
-        0.4
+        0.2
     }
 }
 
 /// Extra score for the constant-velocity hypothesis, so a lone moving object
-/// does not outvote the car's own inertia.
-const PRIOR_BONUS: f32 = 0.6;
+/// (or a group of walkers) does not outvote the car's own inertia. On the
+/// first step the prior (standing still) is only a guess and counts less.
+const PRIOR_BONUS: f32 = 0.9;
+const FIRST_PRIOR_BONUS: f32 = 0.7;
+/// Most a car moves and turns in one 0.1 s frame (35 m/s, 2 rad/s).
+const MAX_STEP: f32 = 3.5;
+const MAX_TURN: f32 = 0.2;
 
 /// Estimates, for every frame, the pose of that frame's sensor in the world
 /// (the world is frame 0's sensor frame).
@@ -42,7 +47,12 @@ pub fn estimate(frames: &[Vec<Sighting>]) -> Vec<Pose2> {
     let mut motion = Pose2::default();
     for (k, cur) in frames.iter().enumerate() {
         if k > 0 {
-            motion = step(&frames[k - 1], cur, motion);
+            let bonus = if k == 1 {
+                FIRST_PRIOR_BONUS
+            } else {
+                PRIOR_BONUS
+            };
+            motion = step(&frames[k - 1], cur, motion, bonus);
             world = world.compose(&motion);
         }
         poses.push(world);
@@ -51,7 +61,8 @@ pub fn estimate(frames: &[Vec<Sighting>]) -> Vec<Pose2> {
 }
 
 /// Motion mapping frame-k coordinates into frame k−1, given `prior` (the last step).
-fn step(prev: &[Sighting], cur: &[Sighting], prior: Pose2) -> Pose2 {
+fn step(prev: &[Sighting], cur: &[Sighting], prior: Pose2, bonus: f32) -> Pose2 {
+    let plausible = |m: &Pose2| m.x.hypot(m.y) <= MAX_STEP && m.yaw.abs() <= MAX_TURN;
     let pairs: Vec<(Sighting, Sighting)> = cur
         .iter()
         .filter_map(|q| {
@@ -77,7 +88,7 @@ fn step(prev: &[Sighting], cur: &[Sighting], prior: Pose2) -> Pose2 {
         (score, idx)
     };
     let (prior_score, prior_in) = inliers(&prior);
-    let mut best = (prior_score + PRIOR_BONUS, prior, prior_in);
+    let mut best = (prior_score + bonus, prior, prior_in);
     for (p, q) in &pairs {
         // Vehicles carry a trustworthy heading; people's boxes turn noisily.
         let yaw = if p.class.is_vehicle() {
@@ -96,13 +107,21 @@ fn step(prev: &[Sighting], cur: &[Sighting], prior: Pose2) -> Pose2 {
             y: p.center.y - turned.y,
             yaw,
         };
+        if !plausible(&m) {
+            continue;
+        }
         let (score, idx) = inliers(&m);
         if score > best.0 {
             best = (score, m, idx);
         }
     }
-    if best.2.len() >= 2 {
+    let refined = if best.2.len() >= 2 {
         refine(&pairs, &best.2).unwrap_or(best.1)
+    } else {
+        best.1
+    };
+    if plausible(&refined) {
+        refined
     } else {
         best.1
     }
@@ -199,6 +218,24 @@ mod tests {
             );
             assert!((e.yaw - t.yaw).abs() < 0.01);
         }
+    }
+
+    #[test]
+    fn a_group_of_walkers_does_not_drag_a_standing_car() {
+        let frames: Vec<Vec<Sighting>> = (0..20)
+            .map(|k| {
+                (0..3)
+                    .map(|i| Sighting {
+                        track_id: i,
+                        class: ObjectClass::Pedestrian,
+                        center: Vec3::new(8.0 + i as f32 * 0.6, 3.0 - 0.14 * k as f32, -0.8),
+                        yaw: -1.57,
+                    })
+                    .collect()
+            })
+            .collect();
+        let last = estimate(&frames)[19];
+        assert!(last.x.hypot(last.y) < 0.05, "{last:?}");
     }
 
     #[test]
