@@ -26,6 +26,10 @@ enum Command {
     Demo(pvtrack_std::demo::DemoArgs),
     /// One Pass Evaluation (Success / Precision) over the tracklets of a KITTI tracking folder.
     Eval(pvtrack_std::eval::EvalArgs),
+    /// Replay a LiDAR capture: decode, pair with camera frames, track, report on the link.
+    Replay(pvtrack_std::replay::ReplayArgs),
+    /// Track from live sensors: LiDAR packets on UDP, camera frames, report on the link.
+    Live(pvtrack_std::replay::LiveArgs),
     /// Decode a LiDAR capture: every assembled scan as a binary PCD file.
     Decode(pvtrack_std::lidar::decode_cmd::DecodeArgs),
     /// Loopback self-test of a robot link: send target states, read them back, time them.
@@ -39,6 +43,8 @@ fn main() -> ExitCode {
         Command::KittiInfo(args) => pvtrack_std::kitti::run_kitti_info(&args),
         Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
         Command::Eval(args) => pvtrack_std::eval::run_eval(&args),
+        Command::Replay(args) => pvtrack_std::replay::run_replay(&args),
+        Command::Live(args) => pvtrack_std::replay::run_live(&args),
         Command::Decode(args) => pvtrack_std::lidar::decode_cmd::run(&args),
         Command::LinkTest(args) => pvtrack_std::link::test_cmd::run(&args),
     };

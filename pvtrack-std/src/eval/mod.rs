@@ -13,7 +13,11 @@ use std::time::{Duration, Instant};
 use pvtrack_geometry::{center_distance, iou_3d, Box3, Calib};
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
 use pvtrack_tracker::metrics::Ope;
-use pvtrack_tracker::{Frame, SingleTracker, TrackOutput, TrackState};
+use pvtrack_tracker::network::NetworkArena;
+use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackOutput, TrackState};
+
+use crate::model::ModelFile;
 
 use crate::kitti::{
     read_tracklets, Category, KittiDir, KittiError, Rectification, SceneList, TrackingDir, Tracklet,
@@ -27,8 +31,41 @@ const FRAME_PERIOD_US: u64 = 100_000;
 /// Which tracker to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum TrackerKind {
+    /// The PVTrack network (needs `--model`).
+    Pvtrack,
     /// The classical baseline: clustering + nearest association + Kalman filter.
     Baseline,
+}
+
+/// A stage the PVTrack tracker can run without (the paper's Table III ablations).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum AblationSwitch {
+    /// Points only: no camera.
+    NoImage,
+    /// Camera + depth only: no point branch.
+    NoPoints,
+    /// No Siamese point-video transformer: tokens go straight to the HPN.
+    NoSpvt,
+    /// No human size priors on the proposals.
+    NoPriors,
+    /// No anti-shake compensation.
+    NoAntiShake,
+}
+
+/// The PVTrack tracker's settings with `switches` off.
+pub fn ablated(switches: &[AblationSwitch]) -> PvTrackerConfig {
+    let mut config = PvTrackerConfig::DEFAULT;
+    for s in switches {
+        let a = &mut config.ablation;
+        match s {
+            AblationSwitch::NoImage => a.image = false,
+            AblationSwitch::NoPoints => a.points = false,
+            AblationSwitch::NoSpvt => a.spvt = false,
+            AblationSwitch::NoPriors => a.priors = false,
+            AblationSwitch::NoAntiShake => a.anti_shake = false,
+        }
+    }
+    config
 }
 
 /// Arguments of `pvtrack eval`.
@@ -46,6 +83,12 @@ pub struct EvalArgs {
     /// Tracker to evaluate.
     #[arg(long, value_enum, default_value = "baseline")]
     pub tracker: TrackerKind,
+    /// The weights container for `--tracker pvtrack`.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Stages to switch off (comma-separated), for `--tracker pvtrack`.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub ablate: Vec<AblationSwitch>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -76,30 +119,68 @@ pub struct TrackletRun {
     pub tracker_time: Duration,
 }
 
-/// Builds the tracker to evaluate.
-fn make_tracker(kind: TrackerKind) -> Box<dyn SingleTracker + Send> {
-    match kind {
-        TrackerKind::Baseline => Box::new(BaselineTracker::new(BaselineConfig::default())),
+/// Runs one tracklet through a fresh tracker of the kind `args` names.
+fn run_tracklet_with(
+    dir: &TrackingDir,
+    calib: &Calib,
+    tracklet: &Tracklet,
+    args: &EvalArgs,
+    model: Option<&ModelFile>,
+) -> Result<TrackletRun, Box<dyn std::error::Error + Send + Sync>> {
+    match (args.tracker, model) {
+        (TrackerKind::Baseline, _) => {
+            let mut tracker = Box::new(BaselineTracker::new(BaselineConfig::default()));
+            Ok(run_tracklet(dir, calib, tracklet, tracker.as_mut(), false)?)
+        }
+        (TrackerKind::Pvtrack, Some(model)) => {
+            let network = model.network().map_err(|e| e.to_string())?;
+            let mut arena = Box::new(NetworkArena::new());
+            let config = ablated(&args.ablate);
+            let mut tracker = Box::new(PvTracker::new(network, &mut arena, config));
+            Ok(run_tracklet(
+                dir,
+                calib,
+                tracklet,
+                tracker.as_mut(),
+                config.ablation.image,
+            )?)
+        }
+        (TrackerKind::Pvtrack, None) => Err("--tracker pvtrack needs --model FILE".into()),
     }
 }
 
-/// Runs one tracklet through a fresh tracker.
+/// Runs one tracklet through `tracker` (freshly made): init on the first
+/// labelled scan, update on each following one. With `with_image`, each
+/// scan comes with its camera frame (`image_02`) when the folder has one.
 pub fn run_tracklet(
     dir: &TrackingDir,
     calib: &Calib,
     tracklet: &Tracklet,
-    kind: TrackerKind,
+    tracker: &mut dyn SingleTracker,
+    with_image: bool,
 ) -> Result<TrackletRun, KittiError> {
-    let mut tracker = make_tracker(kind);
     let mut truth = Vec::with_capacity(tracklet.frames.len());
     let mut outputs = Vec::with_capacity(tracklet.frames.len());
     let mut tracker_time = Duration::ZERO;
     for (i, label) in tracklet.frames.iter().enumerate() {
         let gt = label.label.to_lidar_box(calib, Rectification::Ignore);
         let points = dir.points(tracklet.scene, label.frame)?;
+        let image_path = dir.image_path(tracklet.scene, label.frame);
+        let image = if with_image && image_path.exists() {
+            Some(dir.image(tracklet.scene, label.frame)?)
+        } else {
+            None
+        };
+        let view = image.as_ref().and_then(|im| {
+            let (w, h) = (
+                u16::try_from(im.width()).ok()?,
+                u16::try_from(im.height()).ok()?,
+            );
+            ImageView::new(w, h, im.as_raw()).ok()
+        });
         let frame = Frame {
             points: &points,
-            image: None,
+            image: view,
             calib: Some(calib),
             timestamp_us: label.frame as u64 * FRAME_PERIOD_US,
         };
@@ -182,6 +263,15 @@ pub fn evaluate(
         )
         .into());
     }
+    let model = match (&args.model, args.tracker) {
+        (Some(path), TrackerKind::Pvtrack) => {
+            let m = ModelFile::read(path)?;
+            m.network()?; // fail once, up front, on a bad file
+            Some(m)
+        }
+        (None, TrackerKind::Pvtrack) => return Err("--tracker pvtrack needs --model FILE".into()),
+        _ => None,
+    };
     let calibs = args
         .scenes
         .0
@@ -202,11 +292,12 @@ pub fn evaluate(
     let runs = tracklets
         .par_iter()
         .map(|t| {
-            let run = run_tracklet(&dir, &calibs[&t.scene], t, args.tracker);
+            let run = run_tracklet_with(&dir, &calibs[&t.scene], t, args, model.as_ref());
             bar.inc(t.frames.len() as u64);
             run
         })
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e as Box<dyn std::error::Error>)?;
     bar.finish_and_clear();
     let report = EvalReport::new(args, &runs, wall.elapsed());
     Ok((runs, report))

@@ -35,6 +35,8 @@ pub struct TrackletReport {
 pub struct EvalReport {
     /// Tracker evaluated.
     pub tracker: String,
+    /// Stages switched off (`--ablate`).
+    pub ablations: Vec<String>,
     /// Category evaluated.
     pub category: String,
     /// Scenes evaluated.
@@ -84,6 +86,7 @@ impl EvalReport {
         let fps = pooled.frames() as f64 / tracker_time.as_secs_f64().max(1e-9);
         Self {
             tracker: format!("{:?}", args.tracker).to_lowercase(),
+            ablations: args.ablate.iter().map(|a| format!("{a:?}")).collect(),
             category: args.category.clone(),
             scenes: args.scenes.0.clone(),
             success: pooled.success(),
@@ -110,7 +113,7 @@ impl EvalReport {
             );
         }
         let _ = writeln!(s);
-        let _ = writeln!(s, "tracker    {}", self.tracker);
+        let _ = writeln!(s, "tracker    {} {:?}", self.tracker, self.ablations);
         let _ = writeln!(
             s,
             "category   {} ({} tracklets, {} frames, scenes {:?})",
