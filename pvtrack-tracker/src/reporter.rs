@@ -3,7 +3,7 @@
 //! change of the box between scans. Firmware, the host replay and the CLI
 //! all report through this, so the robot sees the same bytes from each.
 
-use crate::link::{Message, TargetState, TrackState as WireState};
+use crate::link::{Message, TargetState};
 use crate::{TrackOutput, TrackState};
 
 /// Numbers target states and derives velocities.
@@ -43,24 +43,14 @@ impl TargetReporter {
         self.previous = Some((time_us, center));
         let seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
-        Message::Target(TargetState {
-            seq,
-            time_us,
-            bbox: output.bbox.into(),
-            velocity,
-            confidence: output.confidence,
-            state: match output.state {
-                TrackState::Tracking => WireState::Tracking,
-                TrackState::Compensating => WireState::Compensating,
-                TrackState::Lost => WireState::Lost,
-            },
-        })
+        Message::Target(TargetState::from_output(seq, time_us, output, velocity))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::link::TrackState as WireState;
     use pvtrack_geometry::Box3;
 
     fn out(x: f32, state: TrackState) -> TrackOutput {
