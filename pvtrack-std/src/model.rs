@@ -29,8 +29,8 @@ pub enum ModelError {
     Invalid {
         /// The file.
         path: PathBuf,
-        /// What is wrong with it.
-        source: NetworkError,
+        /// What is wrong with it (boxed: the network's error is large).
+        source: Box<NetworkError>,
     },
 }
 
@@ -82,7 +82,7 @@ impl ModelFile {
     pub fn network(&self) -> Result<Network<'_>, ModelError> {
         let invalid = |source: NetworkError| ModelError::Invalid {
             path: self.path.clone(),
-            source,
+            source: Box::new(source),
         };
         let weights = Weights::<ModelConfig>::open(self.bytes()).map_err(|e| invalid(e.into()))?;
         Network::load(&weights).map_err(invalid)

@@ -156,6 +156,9 @@ pub struct TrackSummary {
     pub tracker_seconds: f64,
 }
 
+/// Sends one message on a CAN link (classic or FD, whichever was opened).
+type CanSend = Box<dyn FnMut(&Message) -> Result<(), String>>;
+
 /// The link to the robot controller, as far as reporting needs it.
 enum RobotLink {
     Serial(StdSerialLink),
@@ -165,7 +168,7 @@ enum RobotLink {
         stop: Arc<AtomicBool>,
         reader: JoinHandle<usize>,
     },
-    Can(Box<dyn FnMut(&Message) -> Result<(), String>>),
+    Can(CanSend),
 }
 
 impl RobotLink {
