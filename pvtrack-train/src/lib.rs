@@ -2,5 +2,8 @@
 //! weights container writer and loader, and (in `tests/`, `benches/`) parity tests and benches.
 
 pub mod mirror;
+/// The whole network in candle (sources in `src/mirror/network/`, beside the kernel mirror).
+#[path = "mirror/network/mod.rs"]
+pub mod network;
 pub mod rng;
 pub mod weights_file;
