@@ -15,7 +15,13 @@ use pvtrack_tracker::network::{Network, NetworkArena, Stages};
 
 /// The whole forward in both, every stage compared.
 fn check_all(name: &str, inputs: &Inputs, stages: Stages) {
-    let weights = SeededWeights::new(42);
+    for seed in [42, 1] {
+        check_seed(&format!("{name}, seed {seed}"), seed, inputs, stages);
+    }
+}
+
+fn check_seed(name: &str, seed: u64, inputs: &Inputs, stages: Stages) {
+    let weights = SeededWeights::new(seed);
     let opened = weights.weights();
     let network = Network::load(&opened).unwrap();
     let mut arena = Box::new(NetworkArena::new());
