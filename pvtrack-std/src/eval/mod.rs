@@ -4,6 +4,7 @@
 //! following labelled scan; every frame, the first included, is scored by
 //! 3D IoU and centre distance against the label; frames are pooled.
 
+mod odometry;
 mod plot;
 mod report;
 
@@ -23,6 +24,7 @@ use crate::kitti::{
     read_tracklets, Category, KittiDir, KittiError, Rectification, SceneList, TrackingDir, Tracklet,
 };
 
+pub use odometry::{parse_odometry, read_odometry, OdometryLog};
 pub use report::{EvalReport, TrackletReport};
 
 /// Scan period of a KITTI tracking sequence (10 Hz), microseconds.
@@ -151,7 +153,8 @@ fn run_tracklet_with(
 
 /// Runs one tracklet through `tracker` (freshly made): init on the first
 /// labelled scan, update on each following one. With `with_image`, each
-/// scan comes with its camera frame (`image_02`) when the folder has one.
+/// scan comes with its camera frame (`image_02`) when the folder has one;
+/// the robot's odometry comes from `odometry/SSSS.txt` when there is one.
 pub fn run_tracklet(
     dir: &TrackingDir,
     calib: &Calib,
@@ -162,6 +165,11 @@ pub fn run_tracklet(
     let mut truth = Vec::with_capacity(tracklet.frames.len());
     let mut outputs = Vec::with_capacity(tracklet.frames.len());
     let mut tracker_time = Duration::ZERO;
+    let odometry = read_odometry(
+        &dir.root()
+            .join("odometry")
+            .join(format!("{:04}.txt", tracklet.scene)),
+    )?;
     for (i, label) in tracklet.frames.iter().enumerate() {
         let gt = label.label.to_lidar_box(calib, Rectification::Ignore);
         let points = dir.points(tracklet.scene, label.frame)?;
@@ -201,7 +209,7 @@ pub fn run_tracklet(
                 },
             }
         } else {
-            tracker.update(&frame, None)
+            tracker.update(&frame, odometry.get(&label.frame))
         };
         tracker_time += start.elapsed();
         truth.push(gt);
