@@ -80,7 +80,9 @@ pub struct Odometry {
 impl Odometry {
     /// Whether every field is finite.
     pub fn is_finite(&self) -> bool {
-        [self.vx, self.vy, self.yaw_rate, self.roll, self.pitch].iter().all(|v| v.is_finite())
+        [self.vx, self.vy, self.yaw_rate, self.roll, self.pitch]
+            .iter()
+            .all(|v| v.is_finite())
     }
 
     /// Maps coordinates in the previous scan's frame to the current scan's
