@@ -95,11 +95,7 @@ fn pcap_skips_non_udp_frames_with_reasons_and_keeps_the_rest() {
         (10, 2, ethernet(0x86DD, &[0x60; 60])),          // IPv6
         (10, 3, ethernet(0x0800, &ipv4(6, &[0u8; 40]))), // TCP
         (10, 4, ethernet(0x0800, &udp(7788, &[1, 2, 3]))), // DIFOP port
-        (
-            10,
-            5,
-            ethernet(0x0800, &udp(6699, &packet(1))[..300]),
-        ), // cut short
+        (10, 5, ethernet(0x0800, &udp(6699, &packet(1))[..300])), // cut short
         (10, 6, vec![0x02; 9]),                          // runt frame
         (10, 7, ethernet(0x0800, &udp(6699, &packet(2)))),
     ];
