@@ -20,7 +20,7 @@ use pvtrack_tracker::link::{FrameDecoder, Message};
 use pvtrack_tracker::network::NetworkArena;
 use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
 use pvtrack_tracker::reporter::TargetReporter;
-use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackOutput, TrackState};
+use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackState};
 
 use crate::camera::ImageFolder;
 use crate::kitti::read_calib;
@@ -341,12 +341,7 @@ pub fn track_scans(
         };
         let start = Instant::now();
         let out = if summary.scans == 0 {
-            tracker.init(&frame, args.init.0)?;
-            TrackOutput {
-                bbox: args.init.0,
-                confidence: 1.0,
-                state: TrackState::Tracking,
-            }
+            tracker.start(&frame, args.init.0)?
         } else {
             tracker.update(&frame, None)
         };

@@ -136,6 +136,17 @@ pub trait SingleTracker {
     /// Starts tracking `target` (a box in `frame`'s LiDAR frame).
     fn init(&mut self, frame: &Frame<'_>, target: Box3) -> Result<(), TrackError>;
 
+    /// [`SingleTracker::init`], answered as the sequence's first output:
+    /// the given box itself, Tracking, confidence 1 (how OPE counts frame 0).
+    fn start(&mut self, frame: &Frame<'_>, target: Box3) -> Result<TrackOutput, TrackError> {
+        self.init(frame, target)?;
+        Ok(TrackOutput {
+            bbox: target,
+            confidence: 1.0,
+            state: TrackState::Tracking,
+        })
+    }
+
     /// Processes the next scan. `odometry` is the robot's motion since the
     /// previous scan, when known. Never panics and never answers NaN: with
     /// no usable data the state goes [`TrackState::Lost`] and the box is the

@@ -215,12 +215,7 @@ fn run_host(bytes: &[u8]) -> Result<Vec<Row>, String> {
             timestamp_us: frame.timestamp_us,
         };
         let output = if i == 0 {
-            tracker.init(&input, init).map_err(|e| e.to_string())?;
-            TrackOutput {
-                bbox: init,
-                confidence: 1.0,
-                state: TrackState::Tracking,
-            }
+            tracker.start(&input, init).map_err(|e| e.to_string())?
         } else {
             tracker.update(&input, frame.odometry().as_ref())
         };

@@ -148,12 +148,8 @@ fn main() -> ! {
         };
         let start = ticks();
         let out = if i == 0 {
-            match tracker.init(&input, init) {
-                Ok(()) => pvtrack_tracker::TrackOutput {
-                    bbox: init,
-                    confidence: 1.0,
-                    state: TrackState::Tracking,
-                },
+            match tracker.start(&input, init) {
+                Ok(out) => out,
                 Err(e) => {
                     hprintln!("error {}", e);
                     debug::exit(debug::EXIT_FAILURE);

@@ -196,12 +196,8 @@ pub fn run_tracklet(
         let out = if i == 0 {
             // A label the tracker refuses (NaN, zero size) is a data error:
             // score the tracklet as lost from the start rather than abort.
-            match tracker.init(&frame, gt) {
-                Ok(()) => TrackOutput {
-                    bbox: gt,
-                    confidence: 1.0,
-                    state: TrackState::Tracking,
-                },
+            match tracker.start(&frame, gt) {
+                Ok(out) => out,
                 Err(_) => TrackOutput {
                     bbox: gt,
                     confidence: 0.0,
