@@ -333,6 +333,23 @@ pub enum Decoder {
     Qt64(qt64::Qt64Calibration),
 }
 
+/// Reads a calibration file and parses it with `parse`, whose error is
+/// (1-based line, message); both failures name the file.
+fn read_calibration<T>(
+    path: &std::path::Path,
+    parse: impl FnOnce(&str) -> Result<T, (usize, String)>,
+) -> Result<T, LidarError> {
+    let text = std::fs::read_to_string(path).map_err(|source| LidarError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse(&text).map_err(|(line, message)| LidarError::Calibration {
+        path: path.to_owned(),
+        line,
+        message,
+    })
+}
+
 impl Decoder {
     /// The decoder for `model`, calibrated from `calib` (a file in the
     /// sensor's own format) or, where the sensor has one, the nominal

@@ -61,15 +61,7 @@ impl Qt64Calibration {
     /// Read Hesai's calibration CSV: a header line, then
     /// `laser id (1-based),elevation°,azimuth°` for each of the 64 lasers.
     pub fn from_file(path: &Path) -> Result<Self, LidarError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LidarError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Self::parse(&text).map_err(|(line, message)| LidarError::Calibration {
-            path: path.to_owned(),
-            line,
-            message,
-        })
+        super::read_calibration(path, Self::parse)
     }
 
     /// Parse the text of [`Qt64Calibration::from_file`]; an error is

@@ -75,15 +75,7 @@ impl Rs16Calibration {
 
     /// Read rslidar's `angle.csv`: 16 lines `elevation,azimuth` in degrees.
     pub fn from_file(path: &Path) -> Result<Self, LidarError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LidarError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Self::parse(&text).map_err(|(line, message)| LidarError::Calibration {
-            path: path.to_owned(),
-            line,
-            message,
-        })
+        super::read_calibration(path, Self::parse)
     }
 
     /// Parse the text of [`Rs16Calibration::from_file`]; an error is

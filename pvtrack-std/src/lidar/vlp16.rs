@@ -139,15 +139,7 @@ impl Vlp16Calibration {
     /// dist_correction, vert_offset_correction, horiz_offset_correction}`,
     /// angles in radians, `distance_resolution` in metres).
     pub fn from_file(path: &Path) -> Result<Self, LidarError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LidarError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Self::parse(&text).map_err(|(line, message)| LidarError::Calibration {
-            path: path.to_owned(),
-            line,
-            message,
-        })
+        super::read_calibration(path, Self::parse)
     }
 
     /// Parse the YAML text of [`Vlp16Calibration::from_file`]; an error is
