@@ -7,7 +7,7 @@
 
 use std::io::Write as _;
 use std::net::{IpAddr, SocketAddr};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::str::FromStr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -87,18 +87,33 @@ pub struct TrackArgs {
     pub results: Option<PathBuf>,
 }
 
+/// Which LiDAR sent the packets, and its calibration.
+#[derive(Clone, Debug, clap::Args)]
+pub struct SensorArgs {
+    /// The sensor.
+    #[arg(long, value_enum)]
+    pub lidar: LidarModel,
+    /// The sensor's calibration file (required for qt64).
+    #[arg(long)]
+    pub calib: Option<PathBuf>,
+}
+
+impl SensorArgs {
+    /// The decoder for this sensor and calibration.
+    pub fn decoder(&self) -> Result<Decoder, LidarError> {
+        Decoder::new(self.lidar, self.calib.as_deref())
+    }
+}
+
 /// Arguments of `pvtrack replay`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct ReplayArgs {
     /// The capture (pcap or pcapng).
     #[arg(long)]
     pub pcap: PathBuf,
-    /// The sensor that sent the packets.
-    #[arg(long, value_enum)]
-    pub lidar: LidarModel,
-    /// The sensor's calibration file (required for qt64).
-    #[arg(long)]
-    pub calib: Option<PathBuf>,
+    /// The sensor and its calibration.
+    #[command(flatten)]
+    pub sensor: SensorArgs,
     /// UDP destination port to keep; the sensor's default when omitted.
     #[arg(long)]
     pub port: Option<u16>,
@@ -116,12 +131,9 @@ pub struct LiveArgs {
     /// Address to listen on.
     #[arg(long, default_value = "0.0.0.0")]
     pub bind: IpAddr,
-    /// The sensor.
-    #[arg(long, value_enum)]
-    pub lidar: LidarModel,
-    /// The sensor's calibration file (required for qt64).
-    #[arg(long)]
-    pub calib: Option<PathBuf>,
+    /// The sensor and its calibration.
+    #[command(flatten)]
+    pub sensor: SensorArgs,
     /// Stop after this many seconds without a packet (never, if omitted).
     #[arg(long)]
     pub idle_timeout_s: Option<f64>,
@@ -380,10 +392,6 @@ pub fn track_scans(
     Ok(summary)
 }
 
-fn decoder(model: LidarModel, calib: Option<&Path>) -> Result<Decoder, LidarError> {
-    Decoder::new(model, calib)
-}
-
 fn print_summary(s: &TrackSummary) {
     println!(
         "{} scans: {} tracking, {} compensating, {} lost; camera paired {} / unpaired {}",
@@ -418,11 +426,11 @@ fn spinner(what: &str) -> indicatif::ProgressBar {
 
 /// Runs `pvtrack replay`.
 pub fn run_replay(args: &ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let port = args.port.unwrap_or(args.lidar.default_port());
+    let port = args.port.unwrap_or(args.sensor.lidar.default_port());
     let source = LidarSource::from_pcap(
         &args.pcap,
         Some(port),
-        decoder(args.lidar, args.calib.as_deref())?,
+        args.sensor.decoder()?,
         ScanConfig::default(),
     )?;
     let bar = spinner("replay");
@@ -434,12 +442,12 @@ pub fn run_replay(args: &ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
 
 /// Runs `pvtrack live`.
 pub fn run_live(args: &LiveArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let port = args.lidar_port.unwrap_or(args.lidar.default_port());
+    let port = args.lidar_port.unwrap_or(args.sensor.lidar.default_port());
     let idle = args.idle_timeout_s.map(Duration::from_secs_f64);
     let source = LidarSource::from_udp(
         SocketAddr::new(args.bind, port),
         idle,
-        decoder(args.lidar, args.calib.as_deref())?,
+        args.sensor.decoder()?,
         ScanConfig::default(),
     )?;
     let bar = spinner("live");
