@@ -7,14 +7,19 @@
 //! the LiDAR frame. The network sees the region in the reference box's canonical frame.
 
 use pvtrack_geometry::crop::{crop_template, resample};
-use pvtrack_geometry::{wrap_angle, Box3, Calib, Isometry, Point};
+use pvtrack_geometry::{Box3, Calib, Isometry, Point};
 
 use crate::anti_shake::{AntiShake, AntiShakeConfig};
-use crate::baseline::scan_interval;
 use crate::config::*;
 use crate::network::view::{crop_image, View};
-use crate::network::{BranchInput, Network, NetworkArena, Proposal, Stages, NO_CELL};
+use crate::network::{BranchInput, Network, NetworkArena, NO_CELL};
 use crate::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState};
+
+mod priors;
+mod stages;
+
+pub use priors::person_sized;
+pub use stages::Prepared;
 
 const SEARCH_PIXELS: usize = SEARCH_IMAGE_SIDE * SEARCH_IMAGE_SIDE * 3;
 const TEMPLATE_PIXELS: usize = TEMPLATE_IMAGE_SIDE * TEMPLATE_IMAGE_SIDE * 3;
@@ -248,68 +253,6 @@ impl<'w, 'a> PvTracker<'w, 'a> {
     }
 }
 
-/// Whether the supporting points of a proposal are person-sized: the points of `crop` (region
-/// frame) in a [`PRIOR_WINDOW`] footprint around `center`, above the local ground (the window's
-/// lowest point plus [`PRIOR_GROUND_CLEARANCE`], when the column is person-tall) and below a
-/// person's height over it. Partial scans (few points) only have to respect the upper limits.
-pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
-    let (s, c) = (libm::sinf(yaw), libm::cosf(yaw));
-    let half = 0.5 * PRIOR_WINDOW;
-    // (along the heading, across it, height) of `p` if it is in the footprint.
-    let footprint = |p: &Point| {
-        let (dx, dy) = (p.x - center[0], p.y - center[1]);
-        let along = c * dx + s * dy;
-        let across = -s * dx + c * dy;
-        (along.abs() <= half && across.abs() <= half).then_some([along, across, p.z])
-    };
-    let (lowest, highest) = crop
-        .iter()
-        .filter_map(footprint)
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| {
-            (l.min(p[2]), h.max(p[2]))
-        });
-    // Only a column as tall as a person can stand on visible ground; a thin band of points
-    // (a partial scan) keeps all its points.
-    let clearance = if highest - lowest >= PRIOR_HEIGHT.0 {
-        PRIOR_GROUND_CLEARANCE
-    } else {
-        0.0
-    };
-    let (bottom, top) = (
-        lowest + clearance,
-        lowest + clearance + PRIOR_HEIGHT.1 + PRIOR_SLACK,
-    );
-    let mut count = 0usize;
-    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for q in crop.iter().filter_map(footprint) {
-        if q[2] < bottom || q[2] > top {
-            continue;
-        }
-        count += 1;
-        for k in 0..3 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
-    }
-    if count == 0 {
-        return false;
-    }
-    let extent = |k: usize| hi[k] - lo[k];
-    // The narrower footprint extent is the width, whatever the proposal's heading.
-    let (width, length, tall) = (
-        extent(0).min(extent(1)),
-        extent(0).max(extent(1)),
-        extent(2),
-    );
-    let upper = width <= PRIOR_WIDTH.1 + PRIOR_FOOTPRINT_SLACK
-        && length <= PRIOR_LENGTH.1 + PRIOR_FOOTPRINT_SLACK
-        && tall <= PRIOR_HEIGHT.1 + PRIOR_SLACK;
-    let full_scan = count >= PRIOR_FULL_SCAN_POINTS;
-    // The lowest clearance is cut away with the ground: allow for it in the height.
-    let lower = length >= PRIOR_WIDTH.0 && tall + clearance >= PRIOR_HEIGHT.0;
-    upper && (!full_scan || lower)
-}
-
 impl SingleTracker for PvTracker<'_, '_> {
     fn init(&mut self, frame: &Frame<'_>, target: Box3) -> Result<(), TrackError> {
         target.validate().map_err(|_| TrackError::InvalidBox)?;
@@ -345,157 +288,14 @@ impl SingleTracker for PvTracker<'_, '_> {
     }
 
     fn update(&mut self, frame: &Frame<'_>, odometry: Option<&Odometry>) -> TrackOutput {
-        let Some(mut t) = self.state else {
+        let Some(prepared) = self.prepare(frame, odometry) else {
             return TrackOutput {
                 bbox: Box3::new([0.0; 3], 0.1, 0.1, 0.1, 0.0),
                 confidence: 0.0,
                 state: TrackState::Lost,
             };
         };
-        let dt = scan_interval(t.last_time_us, frame.timestamp_us);
-        t.last_time_us = frame.timestamp_us;
-        let mut level = Isometry::identity();
-        if let Some(odom) = odometry {
-            let ego = odom.previous_to_current(dt);
-            let moved = t.bbox.transformed(&ego);
-            // Absurd (finite but huge) velocities must not push the box to infinity.
-            if moved.validate().is_ok() {
-                t.bbox = moved;
-                self.anti_shake.transform(&ego);
-                level = odom.gravity_alignment();
-            }
-        }
-
-        // The region, in the levelled frame; its canonical frame is what the network sees.
-        let centre = level.transform_point(&t.bbox.center_vec().into()).coords;
-        let reference = Box3 {
-            center: [centre.x, centre.y, centre.z],
-            ..t.bbox
-        };
-        let normal = reference.enlarged(SEARCH_SCALE, SEARCH_OFFSET);
-        let compensating = self.config.ablation.anti_shake && self.anti_shake.missing() > 0;
-        let region = if compensating {
-            self.anti_shake.region(&reference, &normal)
-        } else {
-            normal
-        };
-        let local_to_sensor = level.inverse() * region.pose();
-        let sensor_to_local = local_to_sensor.inverse();
-        let cropped = self.crop_region(frame.points, &sensor_to_local, &region);
-
-        // The token grid's view box: the region less (SEARCH_OFFSET − VIEW_OFFSET) per face,
-        // or all of it while compensating (the grown region is where the person may be).
-        let shrink = if compensating {
-            0.0
-        } else {
-            2.0 * (SEARCH_OFFSET - VIEW_OFFSET)
-        };
-        let floor = reference.enlarged(SEARCH_SCALE, 0.0);
-        let view_box = Box3 {
-            center: [0.0; 3],
-            yaw: 0.0,
-            w: (region.w - shrink).max(floor.w),
-            l: (region.l - shrink).max(floor.l),
-            h: (region.h - shrink).max(floor.h),
-        };
-        let camera = match (self.config.ablation.image, frame.image, frame.calib) {
-            (true, Some(image), Some(calib)) => {
-                View::camera(calib, &view_box, &local_to_sensor).map(|v| (v, image))
-            }
-            _ => None,
-        };
-        let view = match camera {
-            Some((view, image)) => {
-                if let Some(rect) = view.rect() {
-                    crop_image(&image, &rect, SEARCH_IMAGE_SIDE, &mut self.search.image);
-                }
-                self.search.has_image = true;
-                view
-            }
-            None => {
-                self.search.has_image = false;
-                let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&sensor_to_local);
-                View::virtual_view(&view_box, &sensor)
-            }
-        };
-        let crop = &self.crop[..cropped];
-        self.search.fill(crop, &view, &view_box, SEARCH_GRID);
-
-        let ablation = self.config.ablation;
-        let stages = Stages {
-            points: ablation.points,
-            spvt: ablation.spvt,
-        };
-        let proposals = self
-            .network
-            .forward(
-                &self.search.input(),
-                &self.template.input(),
-                stages,
-                self.arena,
-            )
-            .unwrap_or([Proposal::EMPTY; PROPOSALS]);
-
-        // Best proposal inside the region that passes the priors.
-        let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
-        let mut best: Option<Proposal> = None;
-        for p in proposals {
-            let finite = p.center.iter().all(|v| v.is_finite()) && p.yaw.is_finite();
-            let inside = finite && (0..3).all(|k| p.center[k].abs() <= half[k]);
-            if !(inside && p.score.is_finite() && p.score > 0.0) {
-                continue;
-            }
-            if ablation.priors && !person_sized(&self.crop[..cropped], &p.center, p.yaw) {
-                continue;
-            }
-            if best.is_none_or(|b| p.score > b.score) {
-                best = Some(p);
-            }
-        }
-        let response = best.map_or(0.0, |p| p.score);
-        let accepted = match best {
-            Some(_) if ablation.anti_shake => self.anti_shake.accepts(response),
-            Some(_) => true,
-            None => false,
-        };
-
-        let found = best.filter(|_| accepted).and_then(|p| {
-            let local = Point::new(p.center[0], p.center[1], p.center[2], 0.0);
-            let c = local.transformed(&local_to_sensor);
-            let moved = Box3 {
-                center: [c.x, c.y, c.z],
-                yaw: wrap_angle(t.bbox.yaw + p.yaw),
-                ..t.bbox
-            };
-            moved.validate().is_ok().then_some(moved)
-        });
-        let output = match found {
-            Some(moved) => {
-                t.bbox = moved;
-                self.anti_shake.record_found(moved.center_vec(), response);
-                self.latest_valid = self.template_crop(frame.points, &t.bbox, true);
-                self.refresh_template();
-                TrackOutput {
-                    bbox: t.bbox,
-                    confidence: response.clamp(0.0, 1.0),
-                    state: TrackState::Tracking,
-                }
-            }
-            None => {
-                self.anti_shake.record_missing();
-                let state = if self.anti_shake.is_lost() {
-                    TrackState::Lost
-                } else {
-                    TrackState::Compensating
-                };
-                TrackOutput {
-                    bbox: t.bbox,
-                    confidence: response.clamp(0.0, 1.0),
-                    state,
-                }
-            }
-        };
-        self.state = Some(t);
-        output
+        let proposals = self.infer();
+        self.conclude(frame, &prepared, &proposals)
     }
 }

@@ -1,0 +1,254 @@
+//! One update in three stages, public so that a benchmark can time them apart (the paper's
+//! input preparation / network / post-processing split) and so that training builds the
+//! network's inputs exactly as tracking does:
+//!
+//! 1. [`PvTracker::prepare`]: predict, level, crop and resample the region, crop the camera;
+//! 2. [`PvTracker::infer`]: the network on the prepared inputs;
+//! 3. [`PvTracker::conclude`]: priors, best proposal, anti-shake, template update.
+
+use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
+
+use super::{person_sized, PvTracker, Tracked};
+use crate::baseline::scan_interval;
+use crate::config::*;
+use crate::network::view::{crop_image, View};
+use crate::network::{BranchInput, Proposal, Stages};
+use crate::{Frame, Odometry, TrackOutput, TrackState};
+
+/// What input preparation hands to the rest of an update.
+#[derive(Clone, Copy, Debug)]
+pub struct Prepared {
+    tracked: Tracked,
+    region: Box3,
+    local_to_sensor: Isometry,
+    cropped: usize,
+}
+
+impl Prepared {
+    /// The search region, in the levelled scan frame; the network's coordinates are this box's
+    /// canonical frame (centre at the origin, x along its heading).
+    pub fn region(&self) -> &Box3 {
+        &self.region
+    }
+
+    /// The region's canonical frame → the scan's frame.
+    pub fn local_to_sensor(&self) -> &Isometry {
+        &self.local_to_sensor
+    }
+
+    /// The previous box, moved by the ego-motion when odometry was given (scan frame).
+    pub fn reference(&self) -> &Box3 {
+        &self.tracked.bbox
+    }
+}
+
+impl PvTracker<'_, '_> {
+    /// Stage 1 of an update: `None` before [`crate::SingleTracker::init`].
+    pub fn prepare(&mut self, frame: &Frame<'_>, odometry: Option<&Odometry>) -> Option<Prepared> {
+        let mut t = self.state?;
+        let dt = scan_interval(t.last_time_us, frame.timestamp_us);
+        t.last_time_us = frame.timestamp_us;
+        let mut level = Isometry::identity();
+        if let Some(odom) = odometry {
+            let ego = odom.previous_to_current(dt);
+            let moved = t.bbox.transformed(&ego);
+            // Absurd (finite but huge) velocities must not push the box to infinity.
+            if moved.validate().is_ok() {
+                t.bbox = moved;
+                self.anti_shake.transform(&ego);
+                level = odom.gravity_alignment();
+            }
+        }
+        let compensating = self.config.ablation.anti_shake && self.anti_shake.missing() > 0;
+        Some(self.prepare_search(frame, t, &level, compensating))
+    }
+
+    /// Stage 1 around an explicit previous box `reference` (scan frame, no odometry), leaving
+    /// the tracker's state as it was: how training makes its samples, the search region
+    /// around a perturbed box as Open3DSOT does.
+    pub fn prepare_at(&mut self, frame: &Frame<'_>, reference: Box3) -> Prepared {
+        let tracked = Tracked {
+            bbox: reference,
+            last_time_us: frame.timestamp_us,
+        };
+        self.prepare_search(frame, tracked, &Isometry::identity(), false)
+    }
+
+    /// The search region around `t.bbox` (after levelling by `level`), its crop, cells and
+    /// camera crop.
+    fn prepare_search(
+        &mut self,
+        frame: &Frame<'_>,
+        t: Tracked,
+        level: &Isometry,
+        compensating: bool,
+    ) -> Prepared {
+        // The region, in the levelled frame; its canonical frame is what the network sees.
+        let centre = level.transform_point(&t.bbox.center_vec().into()).coords;
+        let reference = Box3 {
+            center: [centre.x, centre.y, centre.z],
+            ..t.bbox
+        };
+        let normal = reference.enlarged(SEARCH_SCALE, SEARCH_OFFSET);
+        let region = if compensating {
+            self.anti_shake.region(&reference, &normal)
+        } else {
+            normal
+        };
+        let local_to_sensor = level.inverse() * region.pose();
+        let sensor_to_local = local_to_sensor.inverse();
+        let cropped = self.crop_region(frame.points, &sensor_to_local, &region);
+
+        // The token grid's view box: the region less (SEARCH_OFFSET − VIEW_OFFSET) per face,
+        // or all of it while compensating (the grown region is where the person may be).
+        let shrink = if compensating {
+            0.0
+        } else {
+            2.0 * (SEARCH_OFFSET - VIEW_OFFSET)
+        };
+        let floor = reference.enlarged(SEARCH_SCALE, 0.0);
+        let view_box = Box3 {
+            center: [0.0; 3],
+            yaw: 0.0,
+            w: (region.w - shrink).max(floor.w),
+            l: (region.l - shrink).max(floor.l),
+            h: (region.h - shrink).max(floor.h),
+        };
+        let camera = match (self.config.ablation.image, frame.image, frame.calib) {
+            (true, Some(image), Some(calib)) => {
+                View::camera(calib, &view_box, &local_to_sensor).map(|v| (v, image))
+            }
+            _ => None,
+        };
+        let view = match camera {
+            Some((view, image)) => {
+                if let Some(rect) = view.rect() {
+                    crop_image(&image, &rect, SEARCH_IMAGE_SIDE, &mut self.search.image);
+                }
+                self.search.has_image = true;
+                view
+            }
+            None => {
+                self.search.has_image = false;
+                let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&sensor_to_local);
+                View::virtual_view(&view_box, &sensor)
+            }
+        };
+        let crop = &self.crop[..cropped];
+        self.search.fill(crop, &view, &view_box, SEARCH_GRID);
+        Prepared {
+            tracked: t,
+            region,
+            local_to_sensor,
+            cropped,
+        }
+    }
+
+    /// The network's inputs as the last [`Self::prepare`] left them: (search, template).
+    pub fn inputs(&self) -> (BranchInput<'_>, BranchInput<'_>) {
+        (self.search.input(), self.template.input())
+    }
+
+    /// Makes `b` (scan frame of `points`) the template's latest box, as a found target does.
+    pub fn set_latest_template(&mut self, points: &[Point], b: &Box3) {
+        self.latest_valid = self.template_crop(points, b, true);
+        self.refresh_template();
+    }
+
+    /// The search region's stages switched on.
+    fn stages(&self) -> Stages {
+        Stages {
+            points: self.config.ablation.points,
+            spvt: self.config.ablation.spvt,
+        }
+    }
+
+    /// Stage 2: the network on the prepared inputs (no proposal when it refuses them).
+    pub fn infer(&mut self) -> [Proposal; PROPOSALS] {
+        let stages = self.stages();
+        self.network
+            .forward(
+                &self.search.input(),
+                &self.template.input(),
+                stages,
+                self.arena,
+            )
+            .unwrap_or([Proposal::EMPTY; PROPOSALS])
+    }
+
+    /// Stage 3: the best proposal inside the region that passes the priors, anti-shake, the
+    /// template update and the state.
+    pub fn conclude(
+        &mut self,
+        frame: &Frame<'_>,
+        prepared: &Prepared,
+        proposals: &[Proposal; PROPOSALS],
+    ) -> TrackOutput {
+        let Prepared {
+            tracked: mut t,
+            region,
+            local_to_sensor,
+            cropped,
+        } = *prepared;
+        let ablation = self.config.ablation;
+        let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
+        let mut best: Option<Proposal> = None;
+        for p in proposals.iter().copied() {
+            let finite = p.center.iter().all(|v| v.is_finite()) && p.yaw.is_finite();
+            let inside = finite && (0..3).all(|k| p.center[k].abs() <= half[k]);
+            if !(inside && p.score.is_finite() && p.score > 0.0) {
+                continue;
+            }
+            if ablation.priors && !person_sized(&self.crop[..cropped], &p.center, p.yaw) {
+                continue;
+            }
+            if best.is_none_or(|b| p.score > b.score) {
+                best = Some(p);
+            }
+        }
+        let response = best.map_or(0.0, |p| p.score);
+        let accepted = match best {
+            Some(_) if ablation.anti_shake => self.anti_shake.accepts(response),
+            Some(_) => true,
+            None => false,
+        };
+
+        let found = best.filter(|_| accepted).and_then(|p| {
+            let local = Point::new(p.center[0], p.center[1], p.center[2], 0.0);
+            let c = local.transformed(&local_to_sensor);
+            let moved = Box3 {
+                center: [c.x, c.y, c.z],
+                yaw: wrap_angle(t.bbox.yaw + p.yaw),
+                ..t.bbox
+            };
+            moved.validate().is_ok().then_some(moved)
+        });
+        let output = match found {
+            Some(moved) => {
+                t.bbox = moved;
+                self.anti_shake.record_found(moved.center_vec(), response);
+                self.set_latest_template(frame.points, &t.bbox);
+                TrackOutput {
+                    bbox: t.bbox,
+                    confidence: response.clamp(0.0, 1.0),
+                    state: TrackState::Tracking,
+                }
+            }
+            None => {
+                self.anti_shake.record_missing();
+                let state = if self.anti_shake.is_lost() {
+                    TrackState::Lost
+                } else {
+                    TrackState::Compensating
+                };
+                TrackOutput {
+                    bbox: t.bbox,
+                    confidence: response.clamp(0.0, 1.0),
+                    state,
+                }
+            }
+        };
+        self.state = Some(t);
+        output
+    }
+}
