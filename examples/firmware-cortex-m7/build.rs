@@ -1,4 +1,5 @@
-//! Puts memory.x where the linker finds it and re-runs when the recording changes.
+//! Puts memory.x where the linker finds it and re-runs when the recording, the camera file or
+//! the weights change.
 use std::path::PathBuf;
 
 fn main() {
@@ -6,8 +7,10 @@ fn main() {
     std::fs::write(out.join("memory.x"), include_bytes!("memory.x")).unwrap();
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
-    println!("cargo:rerun-if-env-changed=PVTRACK_RECORDING");
-    if let Some(p) = std::env::var_os("PVTRACK_RECORDING") {
-        println!("cargo:rerun-if-changed={}", PathBuf::from(p).display());
+    for var in ["PVTRACK_RECORDING", "PVTRACK_CAMERA", "PVTRACK_WEIGHTS"] {
+        println!("cargo:rerun-if-env-changed={var}");
+        if let Some(p) = std::env::var_os(var) {
+            println!("cargo:rerun-if-changed={}", PathBuf::from(p).display());
+        }
     }
 }

@@ -1,19 +1,20 @@
 //! `cargo xtask firmware`: build the Cortex-M7 firmware with a recorded
-//! sequence, run it under QEMU, compare every box with the host's run of
-//! the same bytes, and report memory and per-frame cost.
+//! sequence (and the weights, when a model exists), run it under QEMU,
+//! compare every box and link frame with the host's run of the same bytes,
+//! and report memory and per-frame cost.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use pvtrack_geometry::Point;
-use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
-use pvtrack_tracker::link::{encode_wire, WIRE_CAPACITY};
-use pvtrack_tracker::recording::Recording;
-use pvtrack_tracker::reporter::TargetReporter;
-use pvtrack_tracker::{Frame, SingleTracker, TrackOutput, TrackState};
+use pvtrack_tracker::{TrackOutput, TrackState};
 
+use crate::camera::Camera;
+use crate::host::{run_host, Row, TrackerKind};
 use crate::{cargo, cross_target_dir, root, run, NO_STD_TARGET};
+
+/// The shipped model, relative to the workspace root.
+pub const DEFAULT_MODEL: &str = "models/pvtrack.pvw";
 
 /// Largest difference allowed between the firmware's and the host's boxes.
 const POSITION_TOLERANCE: f32 = 1e-3;
@@ -23,53 +24,129 @@ const ANGLE_TOLERANCE: f32 = 1e-3;
 const INSTRUCTIONS_PER_TICK: u64 = 40;
 /// The design's budgets.
 const RAM_BUDGET: u64 = 512 * 1024;
+const WEIGHTS_BUDGET: u64 = 1_200 * 1024;
+/// mps2-an500's ZBT SSRAM1, where the image (code, constants, weights, recording) lives.
+const FLASH_SIZE: u64 = 4 << 20;
 /// Deterministic timing: the slowest frame within this factor of the median.
 const MAX_OVER_MEDIAN: f64 = 1.10;
 /// Frequency of the co-processor the estimate is for, Hz.
 const TARGET_HZ: f64 = 480e6;
 const QEMU_TIMEOUT: Duration = Duration::from_secs(600);
 
-/// One frame's result, from either side.
-#[derive(Clone, Debug)]
-struct Row {
-    state: TrackState,
-    output: TrackOutput,
-    ticks: u64,
-    /// The encoded target-state frame, hex.
-    link: String,
+/// What `cargo xtask firmware` was asked for.
+#[derive(Debug, Default)]
+pub struct Options {
+    /// `--model FILE`: must exist. Without it, [`DEFAULT_MODEL`] if present, else the baseline.
+    pub model: Option<PathBuf>,
+    /// `--baseline`: the classical tracker even when a model exists.
+    pub baseline: bool,
+    /// `--recording REC --camera CAM`: replay these instead of the default scene.
+    pub recording: Option<(PathBuf, PathBuf)>,
 }
 
-pub fn firmware(recording: Option<PathBuf>) -> Result<(), String> {
+/// The tracker the options name; a missing `--model` file is an error naming it, a missing
+/// default model falls back to the baseline, loudly.
+fn tracker_kind(options: &Options) -> Result<TrackerKind, String> {
+    if options.baseline {
+        return Ok(TrackerKind::Baseline);
+    }
+    if let Some(path) = &options.model {
+        if !path.is_file() {
+            return Err(format!("model {} not found", path.display()));
+        }
+        return Ok(TrackerKind::PvTrack(path.clone()));
+    }
+    let default = root().join(DEFAULT_MODEL);
+    if default.is_file() {
+        return Ok(TrackerKind::PvTrack(default));
+    }
+    eprintln!("################################################################");
+    eprintln!(
+        "firmware: NO MODEL at {} — running the classical BASELINE",
+        default.display()
+    );
+    eprintln!("firmware: tracker instead of PvTracker (pass --model FILE, or make");
+    eprintln!("firmware: one for development with `cargo xtask random-model FILE`)");
+    eprintln!("################################################################");
+    Ok(TrackerKind::Baseline)
+}
+
+pub fn firmware(options: Options) -> Result<(), String> {
+    let kind = tracker_kind(&options)?;
     let dir = root().join("target/firmware");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let recording = match recording {
-        Some(p) => p,
-        None => crate::scene::write_default_recording(&dir)?,
+    let (recording, camera) = match options.recording {
+        Some(paths) => paths,
+        None => {
+            let w = crate::scene::write_default_recording(&dir, kind.selection())?;
+            (w.recording, w.camera)
+        }
     };
-    let bytes = std::fs::read(&recording).map_err(|e| format!("{}: {e}", recording.display()))?;
-    let host = run_host(&bytes)?;
-    let elf = build(&recording)?;
+    let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
+    let bytes = read(&recording)?;
+    let camera_bytes = read(&camera)?;
+    let cam = Camera::parse(&camera_bytes)?;
+    let host = run_host(&bytes, &cam, &kind)?;
+    let elf = build(&recording, &camera, &kind)?;
     let output = run_qemu(&elf)?;
     let (rows, mem) = parse_output(&output)?;
     compare(&host, &rows)?;
-    report(&elf, &rows, mem, bytes.len())?;
+    let sizes = Embedded {
+        recording: bytes.len() as u64,
+        // The baseline reads no image, so the firmware does not link the camera file.
+        camera: match &kind {
+            TrackerKind::PvTrack(_) => camera_bytes.len() as u64,
+            TrackerKind::Baseline => 0,
+        },
+        weights: match &kind {
+            TrackerKind::PvTrack(p) => std::fs::metadata(p).map_or(0, |m| m.len()),
+            TrackerKind::Baseline => 0,
+        },
+    };
+    report(&elf, &rows, mem, &sizes, &kind)?;
     eprintln!(
-        "firmware: {} frames agree with the host within {POSITION_TOLERANCE} m / {ANGLE_TOLERANCE} rad, link frames byte-identical",
+        "firmware ({}): {} frames agree with the host within {POSITION_TOLERANCE} m / {ANGLE_TOLERANCE} rad, link frames byte-identical",
+        kind_name(&kind),
         rows.len()
     );
     Ok(())
 }
 
-fn build(recording: &Path) -> Result<PathBuf, String> {
+fn kind_name(kind: &TrackerKind) -> String {
+    match kind {
+        TrackerKind::Baseline => "baseline tracker".into(),
+        TrackerKind::PvTrack(p) => format!("PvTracker, weights {}", p.display()),
+    }
+}
+
+/// Bytes the firmware embeds besides its code.
+struct Embedded {
+    recording: u64,
+    camera: u64,
+    weights: u64,
+}
+
+fn build(recording: &Path, camera: &Path, kind: &TrackerKind) -> Result<PathBuf, String> {
     let manifest = root().join("examples/firmware-cortex-m7");
     let mut c = cargo();
     c.current_dir(&manifest);
     c.args(["build", "--release", "--target-dir"])
         .arg(cross_target_dir());
-    c.env(
-        "PVTRACK_RECORDING",
-        recording.canonicalize().map_err(|e| e.to_string())?,
-    );
+    let absolute = |p: &Path| {
+        p.canonicalize()
+            .map_err(|e| format!("{}: {e}", p.display()))
+    };
+    c.env("PVTRACK_RECORDING", absolute(recording)?);
+    c.env("PVTRACK_CAMERA", absolute(camera)?);
+    match kind {
+        TrackerKind::PvTrack(weights) => {
+            c.args(["--features", "pvtrack"]);
+            c.env("PVTRACK_WEIGHTS", absolute(weights)?);
+        }
+        TrackerKind::Baseline => {
+            c.env_remove("PVTRACK_WEIGHTS");
+        }
+    }
     run(c)?;
     Ok(cross_target_dir()
         .join(NO_STD_TARGET)
@@ -140,6 +217,17 @@ fn parse_state(s: &str) -> Result<TrackState, String> {
 /// Statics and peak stack as the firmware measured them: (data, bss, stack).
 type Memory = (u64, u64, u64);
 
+fn parse_stages(f: &[&str], line: &str) -> Result<Option<[u64; 3]>, String> {
+    if f[12..15].iter().all(|s| *s == "-") {
+        return Ok(None);
+    }
+    let n = |s: &str| {
+        s.parse::<u64>()
+            .map_err(|_| format!("bad stage ticks in {line:?}"))
+    };
+    Ok(Some([n(f[12])?, n(f[13])?, n(f[14])?]))
+}
+
 fn parse_output(out: &str) -> Result<(Vec<Row>, Memory), String> {
     let mut rows = Vec::new();
     let mut mem = None;
@@ -152,7 +240,7 @@ fn parse_output(out: &str) -> Result<(Vec<Row>, Memory), String> {
                 .ok_or_else(|| format!("bad firmware line {line:?}"))
         };
         match f.first().copied() {
-            Some("frame") if f.len() == 12 => {
+            Some("frame") if f.len() == 15 => {
                 let state = parse_state(f[2])?;
                 let bbox = pvtrack_geometry::Box3::new(
                     [num(4)?, num(5)?, num(6)?],
@@ -172,6 +260,7 @@ fn parse_output(out: &str) -> Result<(Vec<Row>, Memory), String> {
                         state,
                     },
                     ticks,
+                    stages: parse_stages(&f, line)?,
                     link: String::new(),
                 });
             }
@@ -197,42 +286,6 @@ fn parse_output(out: &str) -> Result<(Vec<Row>, Memory), String> {
     Ok((rows, mem.ok_or("firmware printed no memory line")?))
 }
 
-/// The same recording through the same tracker, on the host.
-fn run_host(bytes: &[u8]) -> Result<Vec<Row>, String> {
-    let recording = Recording::parse(bytes).map_err(|e| e.to_string())?;
-    let init = recording.header().init_box();
-    let mut tracker = Box::new(BaselineTracker::new(BaselineConfig::DEFAULT));
-    let mut points = vec![Point::default(); 16_384];
-    let mut rows = Vec::new();
-    let mut reporter = TargetReporter::new();
-    for (i, frame) in recording.enumerate() {
-        let frame = frame.map_err(|e| e.to_string())?;
-        let n = frame.points_into(&mut points);
-        let input = Frame {
-            points: &points[..n],
-            image: None,
-            calib: None,
-            timestamp_us: frame.timestamp_us,
-        };
-        let output = if i == 0 {
-            tracker.start(&input, init).map_err(|e| e.to_string())?
-        } else {
-            tracker.update(&input, frame.odometry().as_ref())
-        };
-        let mut wire = [0u8; WIRE_CAPACITY + 2];
-        let n = encode_wire(&reporter.report(frame.timestamp_us, &output), &mut wire)
-            .map_err(|e| e.to_string())?;
-        let link = wire[..n].iter().map(|b| format!("{b:02x}")).collect();
-        rows.push(Row {
-            state: output.state,
-            output,
-            ticks: 0,
-            link,
-        });
-    }
-    Ok(rows)
-}
-
 fn compare(host: &[Row], target: &[Row]) -> Result<(), String> {
     if host.len() != target.len() {
         return Err(format!(
@@ -251,6 +304,12 @@ fn compare(host: &[Row], target: &[Row]) -> Result<(), String> {
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f32::max);
         let dyaw = pvtrack_geometry::wrap_angle(a.yaw - b.yaw).abs();
+        if h.link != t.link {
+            return Err(format!(
+                "frame {i}: link frames differ: host {} vs firmware {}",
+                h.link, t.link
+            ));
+        }
         if h.state != t.state
             || dp > POSITION_TOLERANCE
             || ds > POSITION_TOLERANCE
@@ -265,52 +324,106 @@ fn compare(host: &[Row], target: &[Row]) -> Result<(), String> {
     Ok(())
 }
 
-fn section_sizes(elf: &Path) -> Result<(u64, u64, u64), String> {
+/// Bytes of the ELF's allocated sections: (vector table + text, rodata, data, bss).
+fn section_sizes(elf: &Path) -> Result<[u64; 4], String> {
     use object::{Object, ObjectSection};
     let data = std::fs::read(elf).map_err(|e| format!("{}: {e}", elf.display()))?;
     let file = object::File::parse(&*data).map_err(|e| e.to_string())?;
     let size = |name: &str| file.section_by_name(name).map_or(0, |s| s.size());
-    let flash = size(".vector_table") + size(".text") + size(".rodata") + size(".data");
-    Ok((flash, size(".data"), size(".bss")))
+    Ok([
+        size(".vector_table") + size(".text"),
+        size(".rodata"),
+        size(".data"),
+        size(".bss"),
+    ])
 }
 
-fn report(elf: &Path, rows: &[Row], mem: Memory, recording_bytes: usize) -> Result<(), String> {
-    let (flash, data, bss) = section_sizes(elf)?;
+fn median(mut v: Vec<u64>) -> u64 {
+    v.sort_unstable();
+    v.get(v.len() / 2).copied().unwrap_or(0)
+}
+
+fn ms(instructions: f64) -> f64 {
+    instructions / TARGET_HZ * 1e3
+}
+
+fn report(
+    elf: &Path,
+    rows: &[Row],
+    mem: Memory,
+    embedded: &Embedded,
+    kind: &TrackerKind,
+) -> Result<(), String> {
+    let [text, rodata, data, bss] = section_sizes(elf)?;
+    let flash = text + rodata + data;
     let (fw_data, fw_bss, stack) = mem;
     if (fw_data, fw_bss) != (data, bss) {
         eprintln!("note: firmware saw data {fw_data} / bss {fw_bss}, ELF says {data} / {bss}");
     }
     let ram = data + bss + stack;
+    let inputs = embedded.recording + embedded.camera;
+    println!("tracker: {}", kind_name(kind));
     println!("memory (ELF sections, peak stack painted and scanned after the run):");
-    println!("  flash  {flash:>8} B  (text + rodata + data image; the recording is {recording_bytes} B of it)");
+    println!("  flash  {flash:>8} B  = text {text} + rodata {rodata} + data image {data}  (mps2-an500 code SRAM {FLASH_SIZE})");
     println!(
-        "  flash without the recording {:>8} B",
-        flash.saturating_sub(recording_bytes as u64)
+        "    of it: weights {} B, recorded input {inputs} B (scans {} + camera {}), program {} B",
+        embedded.weights,
+        embedded.recording,
+        embedded.camera,
+        flash.saturating_sub(inputs + embedded.weights)
     );
     println!("  RAM    {ram:>8} B  = data {data} + bss {bss} + peak stack {stack}  (budget {RAM_BUDGET})");
-    println!("  weights 0 B (the classical baseline runs until the network lands)");
+    match kind {
+        TrackerKind::PvTrack(_) => {
+            println!("  weights {} B (budget {WEIGHTS_BUDGET})", embedded.weights)
+        }
+        TrackerKind::Baseline => {
+            println!("  weights 0 B (the classical baseline: no model was given)")
+        }
+    }
     println!();
-    println!("per-frame cost (QEMU -icount shift=0, SysTick ticks × {INSTRUCTIONS_PER_TICK} = instructions):");
-    println!("  frame  state          ticks      instructions");
+    let k = INSTRUCTIONS_PER_TICK;
+    println!("per-frame cost (QEMU -icount shift=0, SysTick ticks × {k} = instructions):");
+    println!("  frame  state          ticks      instructions   prepare     network    conclude");
     for (i, r) in rows.iter().enumerate() {
+        let stages = match r.stages {
+            Some([p, n, c]) => format!("{:>10}  {:>10}  {:>10}", p * k, n * k, c * k),
+            None => String::new(),
+        };
         println!(
-            "  {i:>5}  {:<13}  {:>9}  {:>12}",
+            "  {i:>5}  {:<13}  {:>9}  {:>12}  {stages}",
             format!("{:?}", r.state),
             r.ticks,
-            r.ticks * INSTRUCTIONS_PER_TICK
+            r.ticks * k
         );
     }
     // Frame 0 is init, which is not an update.
-    let mut updates: Vec<u64> = rows.iter().skip(1).map(|r| r.ticks).collect();
-    updates.sort_unstable();
-    let median = updates[updates.len() / 2] as f64;
-    let max = *updates.last().unwrap() as f64;
-    let ratio = max / median;
-    let instr = median * INSTRUCTIONS_PER_TICK as f64;
-    println!("  update: median {:.0} instructions, max {:.0}, max/median {ratio:.3} (goal ≤ {MAX_OVER_MEDIAN})", instr, max * INSTRUCTIONS_PER_TICK as f64);
-    println!("  at {:.0} MHz, assuming 1.0 cycle per instruction (Cortex-M7 dual-issue is 0.6–1.2 on such code): median {:.2} ms per update", TARGET_HZ / 1e6, instr / TARGET_HZ * 1e3);
+    let updates: Vec<u64> = rows.iter().skip(1).map(|r| r.ticks).collect();
+    let max = updates.iter().copied().max().unwrap_or(0) as f64;
+    let med = median(updates) as f64;
+    let ratio = max / med;
+    let instr = med * k as f64;
+    println!("  update: median {:.0} instructions, max {:.0}, max/median {ratio:.3} (goal ≤ {MAX_OVER_MEDIAN})", instr, max * k as f64);
+    println!("  at {:.0} MHz, assuming 1.0 cycle per instruction (Cortex-M7 dual-issue is 0.6–1.2 on such code; FPU-heavy loops with flash wait states nearer 1.2): median {:.2} ms per update", TARGET_HZ / 1e6, ms(instr));
+    let staged: Vec<[u64; 3]> = rows.iter().skip(1).filter_map(|r| r.stages).collect();
+    if !staged.is_empty() {
+        let stage = |j: usize| median(staged.iter().map(|s| s[j]).collect()) as f64 * k as f64;
+        let (p, n, c) = (stage(0), stage(1), stage(2));
+        println!(
+            "  stages (median instructions): prepare {p:.0} / network {n:.0} / conclude {c:.0} = {:.2} / {:.2} / {:.2} ms at 480 MHz, CPI 1",
+            ms(p),
+            ms(n),
+            ms(c)
+        );
+    }
     if ram > RAM_BUDGET {
         return Err(format!("RAM {ram} B is over the {RAM_BUDGET} B budget"));
+    }
+    if embedded.weights > WEIGHTS_BUDGET {
+        return Err(format!(
+            "weights {} B are over the {WEIGHTS_BUDGET} B budget",
+            embedded.weights
+        ));
     }
     if ratio > MAX_OVER_MEDIAN {
         return Err(format!(

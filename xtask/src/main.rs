@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+mod camera;
 mod firmware;
+mod host;
 mod scene;
 
 pub(crate) const NO_STD_TARGET: &str = "thumbv7em-none-eabihf";
@@ -11,11 +13,13 @@ const CORE_CRATES: [&str; 3] = ["pvtrack-geometry", "pvtrack-nn", "pvtrack-track
 
 fn main() -> ExitCode {
     let task = std::env::args().nth(1).unwrap_or_default();
+    let args: Vec<String> = std::env::args().skip(2).collect();
     let result = match task.as_str() {
         "no-std" => no_std(),
-        "firmware" => firmware::firmware(std::env::args().nth(2).map(PathBuf::from)),
+        "firmware" => firmware_options(&args).and_then(firmware::firmware),
+        "random-model" => random_model(&args),
         _ => {
-            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std              build the core crates for {NO_STD_TARGET} and link tests/no-std-check\n  firmware [REC.bin]  run the Cortex-M7 firmware under QEMU on a recorded sequence and compare with the host");
+            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std         build the core crates for {NO_STD_TARGET} and link tests/no-std-check\n  firmware [--model FILE | --baseline] [--recording REC.bin --camera CAM.bin]\n                 run the Cortex-M7 firmware under QEMU on a recorded sequence and compare with\n                 the host; PvTracker over FILE (default {}, the baseline if it is absent)\n  random-model FILE [--seed N]\n                 write a seeded random-init weights container (for development, not a model)", firmware::DEFAULT_MODEL);
             return ExitCode::from(2);
         }
     };
@@ -26,6 +30,51 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn firmware_options(args: &[String]) -> Result<firmware::Options, String> {
+    let mut o = firmware::Options::default();
+    let (mut recording, mut camera) = (None, None);
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut value = || {
+            it.next()
+                .map(PathBuf::from)
+                .ok_or_else(|| format!("{a} needs a value"))
+        };
+        match a.as_str() {
+            "--model" => o.model = Some(value()?),
+            "--recording" => recording = Some(value()?),
+            "--camera" => camera = Some(value()?),
+            "--baseline" => o.baseline = true,
+            other => return Err(format!("unknown argument {other:?}")),
+        }
+    }
+    o.recording = match (recording, camera) {
+        (Some(r), Some(c)) => Some((r, c)),
+        (None, None) => None,
+        _ => return Err("--recording and --camera go together".into()),
+    };
+    Ok(o)
+}
+
+/// `cargo xtask random-model FILE [--seed N]`: `random_init(seed)` weights in the container
+/// format, for developing and benchmarking before a trained model exists.
+fn random_model(args: &[String]) -> Result<(), String> {
+    use pvtrack_tracker::network::{container_len, random_init, write_container};
+    let path = args.first().ok_or("random-model needs an output FILE")?;
+    let seed = match args.get(1..) {
+        Some([flag, n]) if flag == "--seed" => n.parse().map_err(|_| format!("bad seed {n:?}"))?,
+        Some([]) | None => 1,
+        _ => return Err("usage: random-model FILE [--seed N]".into()),
+    };
+    let mut bytes = vec![0u8; container_len()];
+    let n = write_container(&mut bytes, random_init(seed)).map_err(|e| e.to_string())?;
+    std::fs::write(path, &bytes[..n]).map_err(|e| format!("{path}: {e}"))?;
+    eprintln!(
+        "random-model: wrote {path} ({n} bytes, random_init seed {seed}: NOT a trained model)"
+    );
+    Ok(())
 }
 
 pub(crate) fn root() -> PathBuf {
