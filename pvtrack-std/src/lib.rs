@@ -12,5 +12,7 @@ pub mod model;
 pub mod pcd;
 pub mod picture;
 pub mod replay;
+pub mod show_frame;
 pub mod sim_cli;
 pub mod sync;
+pub mod train_cli;

@@ -1,4 +1,4 @@
-//! `pvtrack demo`: one real KITTI frame drawn two ways — the camera image
+//! `pvtrack show-frame`: one real KITTI frame drawn two ways — the camera image
 //! with the LiDAR points projected onto it and the labelled 3D boxes, and a
 //! bird's-eye view of the scan with the boxes' footprints.
 
@@ -10,11 +10,11 @@ use pvtrack_geometry::Box3;
 use crate::kitti::{write_image, Category, KittiError, ObjectDir, Rectification};
 use crate::picture::{depth_colour, draw_projected_box, draw_projected_points, draw_rect, Bev};
 
-/// The frame the demo shows.
-pub const DEMO_FRAME: u32 = 0;
+/// The frame `show-frame` shows.
+pub const SHOWN_FRAME: u32 = 0;
 
 /// The bird's-eye view: 15 m behind to 35 m ahead, 25 m to each side.
-pub const DEMO_BEV: Bev = Bev {
+pub const FRAME_BEV: Bev = Bev {
     x_range: (-15.0, 35.0),
     y_range: (-25.0, 25.0),
     pixels_per_metre: 16.0,
@@ -28,9 +28,9 @@ const OTHER_OBJECT: Rgb<u8> = Rgb([255, 200, 0]);
 const LABEL_RECT: Rgb<u8> = Rgb([255, 255, 255]);
 const INSIDE_BOX: Rgb<u8> = Rgb([255, 255, 255]);
 
-/// Arguments of `pvtrack demo`.
+/// Arguments of `pvtrack show-frame`.
 #[derive(Clone, Debug, clap::Args)]
-pub struct DemoArgs {
+pub struct ShowFrameArgs {
     /// A KITTI object folder; default `$PVTRACK_DATA/kitti/object/training`.
     #[arg(long)]
     pub kitti: Option<PathBuf>,
@@ -39,9 +39,9 @@ pub struct DemoArgs {
     pub out: PathBuf,
 }
 
-/// What the demo drew and where.
+/// What `show-frame` drew and where.
 #[derive(Clone, Debug, PartialEq)]
-pub struct DemoReport {
+pub struct FrameReport {
     /// The camera image with points and boxes.
     pub camera_png: PathBuf,
     /// The bird's-eye view.
@@ -64,14 +64,14 @@ fn box_colour(category: &Category) -> Rgb<u8> {
     }
 }
 
-/// Draws frame [`DEMO_FRAME`] of the object folder `kitti` into `out`
+/// Draws frame [`SHOWN_FRAME`] of the object folder `kitti` into `out`
 /// (`demo_camera.png`, `demo_bev.png`).
-pub fn demo(kitti: &Path, out: &Path) -> Result<DemoReport, KittiError> {
+pub fn show_frame(kitti: &Path, out: &Path) -> Result<FrameReport, KittiError> {
     let dir = ObjectDir::new(kitti);
-    let points = dir.points(DEMO_FRAME)?;
-    let calib = dir.calib(DEMO_FRAME)?;
-    let labels = dir.labels(DEMO_FRAME)?;
-    let mut camera = dir.image(DEMO_FRAME)?;
+    let points = dir.points(SHOWN_FRAME)?;
+    let calib = dir.calib(SHOWN_FRAME)?;
+    let labels = dir.labels(SHOWN_FRAME)?;
+    let mut camera = dir.image(SHOWN_FRAME)?;
 
     let boxes: Vec<(Category, Box3)> = labels
         .iter()
@@ -96,7 +96,7 @@ pub fn demo(kitti: &Path, out: &Path) -> Result<DemoReport, KittiError> {
         draw_projected_box(&mut camera, b, &calib, 1, box_colour(category));
     }
 
-    let bev = DEMO_BEV;
+    let bev = FRAME_BEV;
     let mut top = bev.canvas(10.0);
     bev.draw_points(&mut top, &points, 0, |p| {
         if inside(p) {
@@ -110,11 +110,11 @@ pub fn demo(kitti: &Path, out: &Path) -> Result<DemoReport, KittiError> {
     }
     bev.draw_ego(&mut top, 1.5, Rgb([255, 255, 255]));
 
-    let camera_png = out.join("demo_camera.png");
-    let bev_png = out.join("demo_bev.png");
+    let camera_png = out.join("frame_camera.png");
+    let bev_png = out.join("frame_bev.png");
     write_image(&camera_png, &camera)?;
     write_image(&bev_png, &top)?;
-    Ok(DemoReport {
+    Ok(FrameReport {
         camera_png,
         bev_png,
         points: points.len(),
@@ -124,15 +124,15 @@ pub fn demo(kitti: &Path, out: &Path) -> Result<DemoReport, KittiError> {
     })
 }
 
-/// Runs `pvtrack demo`, printing what it drew and where.
-pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
+/// Runs `pvtrack show-frame`, printing what it drew and where.
+pub fn run_show_frame(args: &ShowFrameArgs) -> Result<(), Box<dyn std::error::Error>> {
     let kitti = args
         .kitti
         .clone()
         .unwrap_or_else(|| crate::data_dir::data_root().join("kitti/object/training"));
-    let report = demo(&kitti, &args.out)?;
+    let report = show_frame(&kitti, &args.out)?;
     println!(
-        "frame {DEMO_FRAME:06} of {}: {} points, {} in the camera image",
+        "frame {SHOWN_FRAME:06} of {}: {} points, {} in the camera image",
         kitti.display(),
         report.points,
         report.points_in_image

@@ -625,7 +625,7 @@ pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCl
             Ok(())
         })?;
     let stamps: String = (0..cameras)
-        .map(|j| format!("{j} {:.6}\n", sim.camera_time(j)))
+        .map(|j| format!("{j:06}.png {:.6}\n", sim.camera_time(j)))
         .collect();
     write_text(&cam_dir.join("timestamps.txt"), &stamps)?;
     let frames: Vec<_> = (0..args.frames)

@@ -47,6 +47,7 @@ fn args(data: &Path) -> EvalArgs {
         plot: false,
         out: data.join("eval"),
         results: None,
+        render: None,
         limit: None,
     }
 }

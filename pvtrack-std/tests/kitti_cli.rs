@@ -1,10 +1,10 @@
-//! End to end: the `pvtrack` binary's `kitti-info` and `demo` subcommands.
+//! End to end: the `pvtrack` binary's `kitti-info` and `show-frame` subcommands.
 
 use std::path::Path;
 use std::process::{Command, Output};
 
 use pvtrack_std::data_dir::require;
-use pvtrack_std::demo::DEMO_BEV;
+use pvtrack_std::show_frame::FRAME_BEV;
 
 fn pvtrack(args: &[&str]) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_pvtrack"))
@@ -86,38 +86,38 @@ fn check_png(path: &Path, size: (u32, u32)) {
 }
 
 #[test]
-fn demo_writes_both_pictures() {
+fn show_frame_writes_both_pictures() {
     let Some(kitti) = require("kitti/object/training") else {
         return;
     };
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("pictures");
     let stdout = stdout_of(&[
-        "demo",
+        "show-frame",
         "--kitti",
         kitti.to_str().unwrap(),
         "--out",
         out_dir.to_str().unwrap(),
     ]);
-    let camera = out_dir.join("demo_camera.png");
-    let bev = out_dir.join("demo_bev.png");
+    let camera = out_dir.join("frame_camera.png");
+    let bev = out_dir.join("frame_bev.png");
     assert!(stdout.contains(&camera.display().to_string()), "{stdout}");
     assert!(stdout.contains(&bev.display().to_string()), "{stdout}");
     assert!(stdout.contains("115384 points"), "{stdout}");
     assert!(stdout.contains("357 points inside"), "{stdout}");
     let source = image::open(kitti.join("image_2/000000.png")).unwrap();
     check_png(&camera, (source.width(), source.height()));
-    check_png(&bev, DEMO_BEV.size());
+    check_png(&bev, FRAME_BEV.size());
 }
 
 #[test]
-fn demo_defaults_to_the_shared_data() {
+fn show_frame_defaults_to_the_shared_data() {
     if require("kitti/object/training").is_none() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_pvtrack"))
-        .arg("demo")
+        .arg("show-frame")
         .current_dir(tmp.path())
         .output()
         .unwrap();
@@ -126,15 +126,15 @@ fn demo_defaults_to_the_shared_data() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    check_png(&tmp.path().join("out/demo_camera.png"), (1224, 370));
-    check_png(&tmp.path().join("out/demo_bev.png"), DEMO_BEV.size());
+    check_png(&tmp.path().join("out/frame_camera.png"), (1224, 370));
+    check_png(&tmp.path().join("out/frame_bev.png"), FRAME_BEV.size());
 }
 
 #[test]
-fn demo_names_the_missing_file() {
+fn show_frame_names_the_missing_file() {
     let tmp = tempfile::tempdir().unwrap();
     let out = pvtrack(&[
-        "demo",
+        "show-frame",
         "--kitti",
         tmp.path().to_str().unwrap(),
         "--out",

@@ -4,8 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use pvtrack_sim::RobotLidar;
+use pvtrack_std::camera::ImageFolder;
 use pvtrack_std::kitti::TrackingDir;
 use pvtrack_std::sim_cli::{sim_robot, SimRobotArgs};
+use pvtrack_std::sync::pair_nearest;
 
 fn args(scenario: &str, out: &Path) -> SimRobotArgs {
     SimRobotArgs {
@@ -81,6 +83,17 @@ fn writes_kitti_layout_with_odometry_and_30hz_camera_identically_twice() {
         "the target is labelled"
     );
     assert_eq!(dir.image(0, 0).unwrap().dimensions(), (640, 480));
+
+    // The camera folder reads back with the camera reader, and every scan finds a frame.
+    let camera = ImageFolder::open(&a.join("camera_30hz/0000")).unwrap();
+    assert_eq!(camera.len(), 12);
+    let scan_times: Vec<f64> = rows
+        .iter()
+        .map(|r| r.split_whitespace().nth(1).unwrap().parse().unwrap())
+        .collect();
+    let (pairs, stats) = pair_nearest(&scan_times, &camera.times(), 0.02).unwrap();
+    assert_eq!(stats.dropped, 0, "{pairs:?}");
+    assert!(camera.frame(0).unwrap().is_ok());
     let scenario = std::fs::read_to_string(a.join("scenario.txt")).unwrap();
     assert!(
         scenario.contains("scenario = corridor")

@@ -6,4 +6,5 @@ pub mod mirror;
 #[path = "mirror/network/mod.rs"]
 pub mod network;
 pub mod rng;
+pub mod train;
 pub mod weights_file;

@@ -22,10 +22,14 @@ enum Command {
     Sim(pvtrack_std::sim_cli::SimArgs),
     /// Tracklets and frames per category of a KITTI tracking folder (labels only).
     KittiInfo(pvtrack_std::kitti::KittiInfoArgs),
-    /// Draw a real KITTI frame: points and boxes on the camera image, and a bird's-eye view.
+    /// The product in one minute: simulate a robot scene, track the person with the shipped model, score it, draw it.
     Demo(pvtrack_std::demo::DemoArgs),
+    /// Draw a real KITTI frame: points and boxes on the camera image, and a bird's-eye view.
+    ShowFrame(pvtrack_std::show_frame::ShowFrameArgs),
     /// One Pass Evaluation (Success / Precision) over the tracklets of a KITTI tracking folder.
     Eval(pvtrack_std::eval::EvalArgs),
+    /// Train the network on KITTI-layout folders and export the weights container.
+    Train(pvtrack_std::train_cli::TrainArgs),
     /// Replay a LiDAR capture: decode, pair with camera frames, track, report on the link.
     Replay(pvtrack_std::replay::ReplayArgs),
     /// Track from live sensors: LiDAR packets on UDP, camera frames, report on the link.
@@ -42,7 +46,9 @@ fn main() -> ExitCode {
         Command::Sim(args) => pvtrack_std::sim_cli::run_sim(&args),
         Command::KittiInfo(args) => pvtrack_std::kitti::run_kitti_info(&args),
         Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
+        Command::ShowFrame(args) => pvtrack_std::show_frame::run_show_frame(&args),
         Command::Eval(args) => pvtrack_std::eval::run_eval(&args),
+        Command::Train(args) => pvtrack_std::train_cli::run_train(&args),
         Command::Replay(args) => pvtrack_std::replay::run_replay(&args),
         Command::Live(args) => pvtrack_std::replay::run_live(&args),
         Command::Decode(args) => pvtrack_std::lidar::decode_cmd::run(&args),

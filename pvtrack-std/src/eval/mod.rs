@@ -4,8 +4,9 @@
 //! following labelled scan; every frame, the first included, is scored by
 //! 3D IoU and centre distance against the label; frames are pooled.
 
-mod odometry;
-mod plot;
+pub mod odometry;
+pub mod plot;
+pub mod render;
 mod report;
 
 use std::path::PathBuf;
@@ -28,7 +29,7 @@ pub use odometry::{parse_odometry, read_odometry, OdometryLog};
 pub use report::{EvalReport, TrackletReport};
 
 /// Scan period of a KITTI tracking sequence (10 Hz), microseconds.
-const FRAME_PERIOD_US: u64 = 100_000;
+pub const FRAME_PERIOD_US: u64 = 100_000;
 
 /// Which tracker to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -103,6 +104,9 @@ pub struct EvalArgs {
     /// Write every predicted box in the KITTI tracking result layout (`DIR/SSSS.txt`).
     #[arg(long)]
     pub results: Option<PathBuf>,
+    /// Write every frame's overlay (camera with the boxes, bird's-eye view) into this folder.
+    #[arg(long)]
+    pub render: Option<PathBuf>,
     /// Stop after this many tracklets (for quick looks).
     #[arg(long)]
     pub limit: Option<usize>,
@@ -312,6 +316,10 @@ pub fn run_eval(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (runs, report) = evaluate(args)?;
     if let Some(dir) = &args.results {
         report::write_results(dir, &runs, &TrackingDir::new(&args.data))?;
+    }
+    if let Some(dir) = &args.render {
+        let written = render::render_runs(dir, &TrackingDir::new(&args.data), &runs)?;
+        eprintln!("wrote {} overlays into {}", written.len(), dir.display());
     }
     if args.plot {
         let written = plot::write_curves(&args.out, &report)?;

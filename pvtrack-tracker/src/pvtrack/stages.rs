@@ -63,15 +63,22 @@ impl PvTracker<'_, '_> {
         Some(self.prepare_search(frame, t, &level, compensating))
     }
 
-    /// Stage 1 around an explicit previous box `reference` (scan frame, no odometry), leaving
-    /// the tracker's state as it was: how training makes its samples, the search region
-    /// around a perturbed box as Open3DSOT does.
-    pub fn prepare_at(&mut self, frame: &Frame<'_>, reference: Box3) -> Prepared {
+    /// Stage 1 around an explicit previous box `reference` (scan frame, already where the
+    /// ego-motion puts it), levelled by `attitude`'s roll and pitch when given, leaving the
+    /// tracker's state as it was: how training makes its samples, the search region around a
+    /// perturbed box as Open3DSOT does.
+    pub fn prepare_at(
+        &mut self,
+        frame: &Frame<'_>,
+        reference: Box3,
+        attitude: Option<&Odometry>,
+    ) -> Prepared {
         let tracked = Tracked {
             bbox: reference,
             last_time_us: frame.timestamp_us,
         };
-        self.prepare_search(frame, tracked, &Isometry::identity(), false)
+        let level = attitude.map_or_else(Isometry::identity, Odometry::gravity_alignment);
+        self.prepare_search(frame, tracked, &level, false)
     }
 
     /// The search region around `t.bbox` (after levelling by `level`), its crop, cells and

@@ -1,0 +1,218 @@
+//! Training: samples land the truth where the tracker's frame puts it, the loss falls when the
+//! network fits a few samples, a resumed run ends bit-identical to an uninterrupted one, and a
+//! corrupt checkpoint is a typed error.
+
+use pvtrack_geometry::{Box3, Point};
+use pvtrack_train::network::{CandleNetwork, Parameters};
+use pvtrack_train::rng::SplitMix64;
+use pvtrack_train::train::loss::sample_loss;
+use pvtrack_train::train::{
+    train, with_sample_maker, Augment, TrackFrame, Tracklet, TrainConfig, TrainError,
+};
+
+/// Ground, a wall and a person-like column at `person` (x, y), the column's box the truth.
+fn frame(rng: &mut SplitMix64, person: [f32; 2], k: u64) -> TrackFrame {
+    let mut points = Vec::new();
+    for i in 0..40 {
+        for j in 0..40 {
+            let (x, y) = (
+                person[0] - 4.0 + i as f32 * 0.2,
+                person[1] - 4.0 + j as f32 * 0.2,
+            );
+            points.push(Point::new(x, y, -1.7 + rng.uniform(0.02), 0.3));
+        }
+    }
+    for i in 0..300 {
+        let y = person[1] - 3.0 + i as f32 * 0.02;
+        points.push(Point::new(person[0] + 2.5, y, rng.uniform(1.0) - 0.7, 0.5));
+    }
+    for n in 0..500 {
+        let angle = n as f32 * 0.37;
+        let (r, z) = (0.2 + rng.uniform(0.04), -1.65 + (n as f32 / 500.0) * 1.7);
+        points.push(Point::new(
+            person[0] + r * angle.cos(),
+            person[1] + r * angle.sin(),
+            z,
+            0.8,
+        ));
+    }
+    TrackFrame {
+        points,
+        image: None,
+        calib: None,
+        odometry: None,
+        truth: Box3::new([person[0], person[1], -0.8], 0.5, 0.6, 1.75, 0.3),
+        timestamp_us: k * 100_000,
+    }
+}
+
+fn tracklet(frames: u64, step: f32) -> Tracklet {
+    let mut rng = SplitMix64::new(9);
+    Tracklet {
+        name: "synthetic".into(),
+        frames: (0..frames)
+            .map(|k| frame(&mut rng, [6.0 + step * k as f32, 1.0], k))
+            .collect(),
+    }
+}
+
+fn config(dir: &std::path::Path, epochs: usize, batch: usize, lr: f64) -> TrainConfig {
+    TrainConfig {
+        epochs,
+        batch,
+        learning_rate: lr,
+        decay_every: 100,
+        workers: 1,
+        seed: 4,
+        validation_samples: 4,
+        out: dir.join("model.pvw"),
+        checkpoint: dir.join("model.ckpt"),
+        resume: false,
+    }
+}
+
+#[test]
+fn the_truth_is_at_the_region_centre_when_the_box_is_not_perturbed() {
+    let t = tracklet(3, 0.0);
+    let still = Augment {
+        offset_sigma: [0.0, 0.0],
+        template_sigma: 0.0,
+        ..Augment::VALIDATE
+    };
+    with_sample_maker(|maker| {
+        for seed in 0..4 {
+            let mut rng = SplitMix64::new(seed);
+            let s = maker.make(&t, 1, &mut rng, &still).unwrap().unwrap();
+            for v in s.target.center {
+                assert!(v.abs() < 1e-4, "{:?}", s.target.center);
+            }
+            assert!(s.target.yaw.abs() < 1e-5);
+            assert!((s.target.diagonal - (0.5f32 * 0.5 + 0.6 * 0.6).sqrt()).abs() < 1e-5);
+        }
+        // Frame 0 has no previous frame to make a template from.
+        assert!(maker
+            .make(&t, 0, &mut SplitMix64::new(0), &still)
+            .unwrap()
+            .is_none());
+    })
+    .unwrap();
+}
+
+#[test]
+fn a_perturbed_box_puts_the_truth_off_centre_by_the_perturbation() {
+    let t = tracklet(3, 0.0);
+    with_sample_maker(|maker| {
+        let mut off = 0.0f32;
+        for seed in 0..20 {
+            let mut rng = SplitMix64::new(seed);
+            let s = maker
+                .make(&t, 2, &mut rng, &Augment::VALIDATE)
+                .unwrap()
+                .unwrap();
+            let c = s.target.center;
+            off += (c[0] * c[0] + c[1] * c[1]).sqrt();
+            assert!(c[2].abs() < 1e-3, "no vertical perturbation: {c:?}");
+        }
+        let mean = off / 20.0;
+        assert!(mean > 0.05 && mean < 0.6, "mean offset {mean}");
+    })
+    .unwrap();
+}
+
+#[test]
+fn the_loss_is_finite_and_every_part_non_negative() {
+    let t = tracklet(3, 0.1);
+    let net = CandleNetwork::new(Parameters::random(2).unwrap()).unwrap();
+    with_sample_maker(|maker| {
+        for seed in 0..3 {
+            let mut rng = SplitMix64::new(seed);
+            let s = maker
+                .make(&t, 1, &mut rng, &Augment::TRAIN)
+                .unwrap()
+                .unwrap();
+            let out = net
+                .forward_prepared(&s.search, &s.template, s.stages)
+                .unwrap();
+            let loss = sample_loss(&s, &out).unwrap();
+            let total = loss.total.to_scalar::<f32>().unwrap();
+            assert!(total.is_finite() && total > 0.0, "{total}");
+            assert!(loss.parts.iter().all(|p| p.is_finite() && *p >= 0.0));
+        }
+    })
+    .unwrap();
+}
+
+#[test]
+fn training_fits_a_few_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = [tracklet(4, 0.1)];
+    let reports = train(
+        &t,
+        &t,
+        &config(dir.path(), 16, 1, 1e-3),
+        &mut |_, _, _| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    let mean = |r: &[pvtrack_train::train::EpochReport]| {
+        r.iter().map(|e| e.train[0]).sum::<f32>() / r.len() as f32
+    };
+    let (first, last) = (mean(&reports[..3]), mean(&reports[13..]));
+    assert!(last < 0.8 * first, "loss {first} → {last}");
+    // The exported model loads into the no_std network.
+    let bytes = std::fs::read(dir.path().join("model.pvw")).unwrap();
+    let aligned = pvtrack_train::weights_file::AlignedBytes::new(&bytes);
+    let weights = pvtrack_nn::Weights::open(aligned.as_bytes()).unwrap();
+    pvtrack_tracker::network::Network::load(&weights).unwrap();
+}
+
+#[test]
+fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
+    let t = [tracklet(3, 0.1)];
+    let straight = tempfile::tempdir().unwrap();
+    train(
+        &t,
+        &[],
+        &config(straight.path(), 2, 2, 1e-3),
+        &mut |_, _, _| {},
+        &mut |_| {},
+    )
+    .unwrap();
+
+    let resumed = tempfile::tempdir().unwrap();
+    let mut first = config(resumed.path(), 1, 2, 1e-3);
+    train(&t, &[], &first, &mut |_, _, _| {}, &mut |_| {}).unwrap();
+    first.epochs = 2;
+    first.resume = true;
+    let mut epochs = Vec::new();
+    train(&t, &[], &first, &mut |_, _, _| {}, &mut |r| {
+        epochs.push(r.epoch)
+    })
+    .unwrap();
+    assert_eq!(epochs, [1], "only the second epoch runs again");
+
+    let a = std::fs::read(straight.path().join("model.pvw")).unwrap();
+    let b = std::fs::read(resumed.path().join("model.pvw")).unwrap();
+    assert!(a == b, "resumed weights differ");
+}
+
+#[test]
+fn a_corrupt_checkpoint_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = config(dir.path(), 1, 2, 1e-3);
+    std::fs::write(&c.checkpoint, b"not a checkpoint").unwrap();
+    c.resume = true;
+    let t = [tracklet(3, 0.1)];
+    let err = train(&t, &[], &c, &mut |_, _, _| {}, &mut |_| {}).unwrap_err();
+    assert!(matches!(err, TrainError::Checkpoint(_)), "{err}");
+    let empty: [Tracklet; 0] = [];
+    let err = train(
+        &empty,
+        &[],
+        &config(dir.path(), 1, 2, 1e-3),
+        &mut |_, _, _| {},
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(matches!(err, TrainError::NoSamples), "{err}");
+}
