@@ -74,6 +74,7 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         tracker: TrackerKind::Pvtrack,
         model: Some(model.clone()),
         ablate: Vec::new(),
+        yaw_gain: None,
         json: false,
         plot: true,
         out: args.out.clone(),

@@ -43,6 +43,7 @@ fn args(data: &Path) -> EvalArgs {
         tracker: TrackerKind::Baseline,
         model: None,
         ablate: Vec::new(),
+        yaw_gain: None,
         json: false,
         plot: false,
         out: data.join("eval"),

@@ -119,3 +119,5 @@ pub const VIEW_OFFSET: f32 = 0.6;
 /// Points lower than this above the lowest point of a person-tall support column are ground,
 /// not support, metres.
 pub const PRIOR_GROUND_CLEARANCE: f32 = 0.2;
+/// Horizontal radius around a proposal in which the tracker looks for the ground it stands on (m).
+pub const GROUND_RADIUS: f32 = 0.6;

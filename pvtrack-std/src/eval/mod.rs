@@ -92,6 +92,9 @@ pub struct EvalArgs {
     /// Stages to switch off (comma-separated), for `--tracker pvtrack`.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub ablate: Vec<AblationSwitch>,
+    /// Override the tracker's heading gain (`PvTrackerConfig::yaw_gain`), for `--tracker pvtrack`.
+    #[arg(long)]
+    pub yaw_gain: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -141,7 +144,10 @@ fn run_tracklet_with(
         (TrackerKind::Pvtrack, Some(model)) => {
             let network = model.network().map_err(|e| e.to_string())?;
             let mut arena = Box::new(NetworkArena::new());
-            let config = ablated(&args.ablate);
+            let mut config = ablated(&args.ablate);
+            if let Some(gain) = args.yaw_gain {
+                config.yaw_gain = gain;
+            }
             let mut tracker = Box::new(PvTracker::new(network, &mut arena, config));
             Ok(run_tracklet(
                 dir,

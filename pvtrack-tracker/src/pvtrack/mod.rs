@@ -18,7 +18,7 @@ use crate::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState}
 mod priors;
 mod stages;
 
-pub use priors::person_sized;
+pub use priors::{ground_under, person_sized};
 pub use stages::Prepared;
 
 const SEARCH_PIXELS: usize = SEARCH_IMAGE_SIDE * SEARCH_IMAGE_SIDE * 3;
@@ -58,6 +58,10 @@ pub struct PvTrackerConfig {
     pub anti_shake: AntiShakeConfig,
     /// Stages switched off.
     pub ablation: Ablation,
+    /// How much of the network's heading change a found target takes (0: keep the first
+    /// box's heading, 1: all of it). Each frame's change adds to the last, so its noise
+    /// accumulates; the default is the one that scored best on the validation scenes.
+    pub yaw_gain: f32,
 }
 
 impl PvTrackerConfig {
@@ -65,6 +69,7 @@ impl PvTrackerConfig {
     pub const DEFAULT: Self = Self {
         anti_shake: AntiShakeConfig::DEFAULT,
         ablation: Ablation::NONE,
+        yaw_gain: 1.0,
     };
 }
 

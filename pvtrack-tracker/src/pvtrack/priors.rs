@@ -66,3 +66,49 @@ pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
     let lower = length >= PRIOR_WIDTH.0 && tall + clearance >= PRIOR_HEIGHT.0;
     upper && (!full_scan || lower)
 }
+
+/// The ground under a person standing at `center` (region frame): the lowest point of `crop`
+/// within [`GROUND_RADIUS`] of it horizontally, when the column above that point is
+/// person-tall (so the ground, not a partial scan's lowest body point, was seen). Persons stand
+/// on the ground: the tracker puts the box's bottom there rather than trusting the network's
+/// vertical offset, which is its least accurate output.
+pub fn ground_under(crop: &[Point], center: &[f32; 3]) -> Option<f32> {
+    let r2 = GROUND_RADIUS * GROUND_RADIUS;
+    let (lowest, highest) = crop
+        .iter()
+        .filter(|p| {
+            let (dx, dy) = (p.x - center[0], p.y - center[1]);
+            dx * dx + dy * dy <= r2
+        })
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| {
+            (l.min(p.z), h.max(p.z))
+        });
+    (highest - lowest >= PRIOR_HEIGHT.0).then_some(lowest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn column(bottom: f32, top: f32, at: [f32; 2]) -> impl Iterator<Item = Point> {
+        (0..40).map(move |i| {
+            let z = bottom + (top - bottom) * i as f32 / 39.0;
+            Point::new(at[0] + 0.1 * (i % 3) as f32, at[1], z, 0.0)
+        })
+    }
+
+    #[test]
+    fn the_ground_is_the_lowest_point_under_a_standing_person() {
+        let mut crop: Vec<Point> = column(-1.6, 0.1, [0.0, 0.0]).collect();
+        crop.push(Point::new(0.4, 0.2, -1.72, 0.0)); // ground beside the feet
+        crop.push(Point::new(2.0, 0.0, -3.0, 0.0)); // a ditch farther away
+        assert_eq!(ground_under(&crop, &[0.0, 0.0, -0.8]), Some(-1.72));
+    }
+
+    #[test]
+    fn a_partial_scan_gives_no_ground() {
+        let crop: Vec<Point> = column(-0.5, 0.1, [0.0, 0.0]).collect();
+        assert_eq!(ground_under(&crop, &[0.0, 0.0, -0.8]), None);
+        assert_eq!(ground_under(&[], &[0.0, 0.0, 0.0]), None);
+    }
+}

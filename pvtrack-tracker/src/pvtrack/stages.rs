@@ -8,7 +8,7 @@
 
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 
-use super::{person_sized, PvTracker, Tracked};
+use super::{ground_under, person_sized, PvTracker, Tracked};
 use crate::baseline::scan_interval;
 use crate::config::*;
 use crate::network::view::{crop_image, View};
@@ -221,11 +221,15 @@ impl PvTracker<'_, '_> {
         };
 
         let found = best.filter(|_| accepted).and_then(|p| {
-            let local = Point::new(p.center[0], p.center[1], p.center[2], 0.0);
+            let z = match ground_under(&self.crop[..cropped], &p.center) {
+                Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
+                _ => p.center[2],
+            };
+            let local = Point::new(p.center[0], p.center[1], z, 0.0);
             let c = local.transformed(&local_to_sensor);
             let moved = Box3 {
                 center: [c.x, c.y, c.z],
-                yaw: wrap_angle(t.bbox.yaw + p.yaw),
+                yaw: wrap_angle(t.bbox.yaw + self.config.yaw_gain * p.yaw),
                 ..t.bbox
             };
             moved.validate().is_ok().then_some(moved)
