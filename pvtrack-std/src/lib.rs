@@ -1,6 +1,7 @@
 //! PVTrack on Linux: datasets, sensor drivers, link transports, evaluation.
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod camera;
 pub mod data_dir;
 pub mod demo;

@@ -28,6 +28,8 @@ enum Command {
     ShowFrame(pvtrack_std::show_frame::ShowFrameArgs),
     /// One Pass Evaluation (Success / Precision) over the tracklets of a KITTI tracking folder.
     Eval(pvtrack_std::eval::EvalArgs),
+    /// Time PvTracker on a simulated robot scene: frames per second, prepare / network / conclude.
+    Bench(pvtrack_std::bench::BenchArgs),
     /// Train the network on KITTI-layout folders and export the weights container.
     Train(pvtrack_std::train_cli::TrainArgs),
     /// Replay a LiDAR capture: decode, pair with camera frames, track, report on the link.
@@ -48,6 +50,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => pvtrack_std::demo::run_demo(&args),
         Command::ShowFrame(args) => pvtrack_std::show_frame::run_show_frame(&args),
         Command::Eval(args) => pvtrack_std::eval::run_eval(&args),
+        Command::Bench(args) => pvtrack_std::bench::run_bench(&args),
         Command::Train(args) => pvtrack_std::train_cli::run_train(&args),
         Command::Replay(args) => pvtrack_std::replay::run_replay(&args),
         Command::Live(args) => pvtrack_std::replay::run_live(&args),
