@@ -62,6 +62,9 @@ pub struct PvTrackerConfig {
     /// box's heading, 1: all of it). Each frame's change adds to the last, so its noise
     /// accumulates; the default is the one that scored best on the validation scenes.
     pub yaw_gain: f32,
+    /// How much of the measured height change a found target takes (1: all of it); persons
+    /// walk on smooth ground, so a low gain filters the height's frame-to-frame noise.
+    pub height_gain: f32,
 }
 
 impl PvTrackerConfig {
@@ -70,6 +73,7 @@ impl PvTrackerConfig {
         anti_shake: AntiShakeConfig::DEFAULT,
         ablation: Ablation::NONE,
         yaw_gain: 1.0,
+        height_gain: 1.0,
     };
 }
 
