@@ -7,19 +7,111 @@
 //! accumulators, no horizontal sums. Every output is summed in input order (bias first), the
 //! same order on every target; ragged edges read a clamped row or a zero weight and drop the
 //! result, so no branch depends on the data.
+//!
+//! On x86-64 with AVX (detected at run time, once) the tile is 8 rows × one 8-float register,
+//! eight accumulators; without it, 4 rows × two SSE registers. Both multiply then add (never a
+//! fused multiply-add), so every sum is bit-identical on every path and to the Cortex-M7's.
 
-/// Input rows per tile.
+/// Input rows per tile on the SSE and scalar paths.
 const TILE_ROWS: usize = 4;
-/// Outputs per tile (two SSE registers per row).
+/// Input rows per tile on the AVX path.
+#[cfg(target_arch = "x86_64")]
+const AVX_TILE_ROWS: usize = 8;
+/// Outputs per tile (two SSE registers or one AVX register per row).
 const TILE_COLS: usize = 8;
 /// Inputs per packed panel (the panel is `TILE_COLS · PANEL_DEPTH` floats, 2 KiB, on the stack).
 const PANEL_DEPTH: usize = 64;
 
-type Tile = [[f32; TILE_COLS]; TILE_ROWS];
+type Tile<const R: usize> = [[f32; TILE_COLS]; R];
+
+/// Whether this x86-64 CPU and OS run AVX (CPUID's AVX and OSXSAVE bits, and XCR0 saving the
+/// SSE and AVX state), asked once and remembered.
+#[cfg(target_arch = "x86_64")]
+fn has_avx() -> bool {
+    use core::sync::atomic::{AtomicU8, Ordering};
+    const UNKNOWN: u8 = 0;
+    const NO: u8 = 1;
+    const YES: u8 = 2;
+    static STATE: AtomicU8 = AtomicU8::new(UNKNOWN);
+    match STATE.load(Ordering::Relaxed) {
+        NO => false,
+        YES => true,
+        _ => {
+            // SAFETY: CPUID exists on every x86-64 CPU; XGETBV is only run when CPUID says the
+            // OS enabled it (OSXSAVE).
+            let yes = unsafe {
+                use core::arch::x86_64::{__cpuid, _xgetbv};
+                let ecx = __cpuid(1).ecx;
+                let (avx, osxsave) = (ecx & (1 << 28) != 0, ecx & (1 << 27) != 0);
+                avx && osxsave && _xgetbv(0) & 0b110 == 0b110
+            };
+            STATE.store(if yes { YES } else { NO }, Ordering::Relaxed);
+            yes
+        }
+    }
+}
+
+/// [`tile_kernel`] with AVX: one 8-float register per row.
+///
+/// # Safety
+/// The CPU must support AVX; `panel.len() >= depth * TILE_COLS` and every `x[t].len() >= depth`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn tile_kernel_avx(
+    acc: &mut Tile<AVX_TILE_ROWS>,
+    x: [&[f32]; AVX_TILE_ROWS],
+    panel: &[f32],
+    depth: usize,
+) {
+    use core::arch::x86_64::{
+        __m256, _mm256_add_ps, _mm256_broadcast_ss, _mm256_loadu_ps, _mm256_mul_ps,
+        _mm256_storeu_ps,
+    };
+    let panel = &panel[..depth * TILE_COLS];
+    let x = x.map(|row| &row[..depth]);
+    // SAFETY: AVX is present (the caller's promise). Each load/store covers the 8 floats of a
+    // row of `acc`, or of `panel` at `i * 8` with `i < depth` and `panel.len() == depth * 8`;
+    // `x[t][i]` has `i < depth == x[t].len()`: all in bounds.
+    unsafe {
+        let mut a: [__m256; AVX_TILE_ROWS] =
+            core::array::from_fn(|t| _mm256_loadu_ps(acc[t].as_ptr()));
+        for i in 0..depth {
+            let w = _mm256_loadu_ps(panel.as_ptr().add(i * TILE_COLS));
+            for t in 0..AVX_TILE_ROWS {
+                let xv = _mm256_broadcast_ss(x[t].get_unchecked(i));
+                a[t] = _mm256_add_ps(a[t], _mm256_mul_ps(xv, w));
+            }
+        }
+        for t in 0..AVX_TILE_ROWS {
+            _mm256_storeu_ps(acc[t].as_mut_ptr(), a[t]);
+        }
+    }
+}
+
+/// [`linear_tiled`]'s loops compiled with AVX around [`tile_kernel_avx`].
+///
+/// # Safety
+/// The CPU must support AVX; the arguments as [`linear_tiled`]'s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn linear_avx(
+    weight: &[f32],
+    bias: Option<&[f32]>,
+    input: &[f32],
+    in_f: usize,
+    output: &mut [f32],
+    out_f: usize,
+) {
+    linear_with::<AVX_TILE_ROWS>(weight, bias, input, in_f, output, out_f, |acc, x, p, d| {
+        // SAFETY: AVX is present (this function's contract); `linear_with` passes a panel of
+        // `d` packed rows and input rows of `d` values.
+        unsafe { tile_kernel_avx(acc, x, p, d) }
+    });
+}
 
 /// `acc[t][j] += x[t][i]·panel[i][j]` for `i < depth`.
 #[inline(always)]
-fn tile_kernel(acc: &mut Tile, x: [&[f32]; TILE_ROWS], panel: &[f32], depth: usize) {
+fn tile_kernel(acc: &mut Tile<TILE_ROWS>, x: [&[f32]; TILE_ROWS], panel: &[f32], depth: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use core::arch::x86_64::{
@@ -74,6 +166,26 @@ pub(crate) fn linear_tiled(
     output: &mut [f32],
     out_f: usize,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx() {
+        // SAFETY: the CPU supports AVX (just checked); the arguments are passed on unchanged.
+        unsafe { linear_avx(weight, bias, input, in_f, output, out_f) };
+        return;
+    }
+    linear_with::<TILE_ROWS>(weight, bias, input, in_f, output, out_f, tile_kernel);
+}
+
+/// The packing and tiling loops around `kernel`, `R` rows a tile.
+#[inline(always)]
+fn linear_with<const R: usize>(
+    weight: &[f32],
+    bias: Option<&[f32]>,
+    input: &[f32],
+    in_f: usize,
+    output: &mut [f32],
+    out_f: usize,
+    mut kernel: impl FnMut(&mut Tile<R>, [&[f32]; R], &[f32], usize),
+) {
     let rows = (input.len() / in_f).min(output.len() / out_f);
     if rows == 0 {
         return;
@@ -91,11 +203,11 @@ pub(crate) fn linear_tiled(
                     *p = weight[o * in_f + k0 + i] * keep;
                 }
             }
-            for r0 in (0..rows).step_by(TILE_ROWS) {
-                let live = TILE_ROWS.min(rows - r0);
+            for r0 in (0..rows).step_by(R) {
+                let live = R.min(rows - r0);
                 // Rows past the end repeat the last row; their sums are never stored.
                 let row = |t: usize| (r0 + t).min(rows - 1);
-                let mut acc: Tile = [[0.0; TILE_COLS]; TILE_ROWS];
+                let mut acc: Tile<R> = [[0.0; TILE_COLS]; R];
                 for (t, acc_row) in acc.iter_mut().enumerate() {
                     let out_row = &output[row(t) * out_f..][..out_f];
                     for (j, a) in acc_row.iter_mut().enumerate().take(cols) {
@@ -108,10 +220,61 @@ pub(crate) fn linear_tiled(
                     }
                 }
                 let x = core::array::from_fn(|t| &input[row(t) * in_f + k0..][..depth]);
-                tile_kernel(&mut acc, x, &panel, depth);
+                kernel(&mut acc, x, &panel, depth);
                 for (t, acc_row) in acc.iter().enumerate().take(live) {
                     let out_row = &mut output[(r0 + t) * out_f..][..out_f];
                     out_row[o0..o0 + cols].copy_from_slice(&acc_row[..cols]);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fixed pseudo-random fill (xorshift), values in [-1, 1).
+    fn fill(n: usize, seed: u32) -> [f32; 4096] {
+        let mut s = seed | 1;
+        let mut out = [0.0; 4096];
+        for v in out.iter_mut().take(n) {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            *v = (s >> 8) as f32 / (1u32 << 23) as f32 - 1.0;
+        }
+        out
+    }
+
+    /// Every path sums in the same order: the AVX tiles equal the SSE/scalar tiles bit for bit
+    /// (ragged rows and columns, more than one panel, with and without bias).
+    #[test]
+    fn every_path_gives_the_same_bits() {
+        for &(rows, in_f, out_f) in &[(1, 3, 5), (13, 70, 9), (64, 48, 48), (17, 130, 24)] {
+            let weight = fill(out_f * in_f, 7);
+            let bias = fill(out_f, 11);
+            let input = fill(rows * in_f, 3);
+            let (w, b, x) = (
+                &weight[..out_f * in_f],
+                &bias[..out_f],
+                &input[..rows * in_f],
+            );
+            for bias in [Some(b), None] {
+                let mut reference = [0.0f32; 4096];
+                let mut scalar = [0.0f32; 4096];
+                let n = rows * out_f;
+                linear_with::<TILE_ROWS>(w, bias, x, in_f, &mut scalar[..n], out_f, tile_kernel);
+                linear_tiled(w, bias, x, in_f, &mut reference[..n], out_f);
+                for r in 0..rows {
+                    for o in 0..out_f {
+                        let mut sum = bias.map_or(0.0, |b| b[o]);
+                        for i in 0..in_f {
+                            sum += x[r * in_f + i] * w[o * in_f + i];
+                        }
+                        assert_eq!(sum.to_bits(), reference[r * out_f + o].to_bits());
+                        assert_eq!(sum.to_bits(), scalar[r * out_f + o].to_bits());
+                    }
                 }
             }
         }

@@ -12,14 +12,25 @@
 use std::hint::black_box;
 
 use criterion::Criterion;
+use pvtrack_geometry::Point;
 use pvtrack_std::bench::{bench_model, robot_scene};
-use pvtrack_tracker::network::{NetworkArena, Stages};
+use pvtrack_tracker::network::{BranchInput, NetworkArena, Stages};
 use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
 use pvtrack_tracker::SingleTracker;
 use pvtrack_train::network::{BranchKind, BranchTensors, CandleNetwork};
 
 /// The frame timed (the ones before it are tracked once, to reach a steady state).
 const FRAME: usize = 10;
+
+type OwnedBranch = (Vec<Point>, Vec<u16>, Option<Vec<f32>>);
+
+fn view(o: &OwnedBranch) -> BranchInput<'_> {
+    BranchInput {
+        points: &o.0,
+        cells: &o.1,
+        image: o.2.as_deref(),
+    }
+}
 
 fn main() {
     // Single thread for candle's gemm and conv (read by candle's `get_num_threads`); ours never
@@ -45,14 +56,26 @@ fn main() {
     }
     let frame = frames[FRAME].frame(&scene.calib);
     assert!(frame.image.is_some(), "the frame has its camera image");
+
+    // The network's inputs as the first update of that frame prepares them (copied, so the
+    // forward benches see the same inputs however many updates criterion runs).
+    tracker.prepare(&frame, None).expect("initialised");
+    let (search, template) = tracker.inputs();
+    let own = |b: &BranchInput<'_>| {
+        (
+            b.points.to_vec(),
+            b.cells.to_vec(),
+            b.image.map(<[f32]>::to_vec),
+        )
+    };
+    let (search_owned, template_owned) = (own(&search), own(&template));
+    let (search, template) = (view(&search_owned), view(&template_owned));
+
     c.bench_function(
         "PvTracker::update (sim robot, VLP-16 + 640x480 camera, N_s 1024)",
         |b| b.iter(|| tracker.update(black_box(&frame), None)),
     );
 
-    // The network's inputs as that update prepared them.
-    tracker.prepare(&frame, None).expect("initialised");
-    let (search, template) = tracker.inputs();
     let network = model.network().expect("the model loads");
     let mut forward_arena = Box::new(NetworkArena::new());
     let candle = CandleNetwork::from_container(model.bytes()).expect("candle loads the model");
