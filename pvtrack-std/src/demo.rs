@@ -75,7 +75,6 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         model: Some(model.clone()),
         ablate: Vec::new(),
         yaw_gain: None,
-        height_gain: None,
         json: false,
         plot: true,
         out: args.out.clone(),

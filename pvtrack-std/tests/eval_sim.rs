@@ -44,7 +44,6 @@ fn args(data: &Path) -> EvalArgs {
         model: None,
         ablate: Vec::new(),
         yaw_gain: None,
-        height_gain: None,
         json: false,
         plot: false,
         out: data.join("eval"),

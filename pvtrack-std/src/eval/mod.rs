@@ -95,9 +95,6 @@ pub struct EvalArgs {
     /// Override the tracker's heading gain (`PvTrackerConfig::yaw_gain`), for `--tracker pvtrack`.
     #[arg(long)]
     pub yaw_gain: Option<f32>,
-    /// Override the tracker's height gain (`PvTrackerConfig::height_gain`).
-    #[arg(long)]
-    pub height_gain: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -150,9 +147,6 @@ fn run_tracklet_with(
             let mut config = ablated(&args.ablate);
             if let Some(gain) = args.yaw_gain {
                 config.yaw_gain = gain;
-            }
-            if let Some(gain) = args.height_gain {
-                config.height_gain = gain;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut arena, config));
             Ok(run_tracklet(

@@ -225,8 +225,6 @@ impl PvTracker<'_, '_> {
                 Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
                 _ => p.center[2],
             };
-            // The region is centred on the previous box: local 0 is its height.
-            let z = self.config.height_gain * z;
             let local = Point::new(p.center[0], p.center[1], z, 0.0);
             let c = local.transformed(&local_to_sensor);
             let moved = Box3 {
