@@ -6,9 +6,9 @@ use pvtrack_geometry::Point;
 use crate::config::*;
 
 /// Whether the supporting points of a proposal are person-sized: the points of `crop` (region
-/// frame) in a [`PRIOR_WINDOW`] footprint around `center`, above the local ground (the window's
-/// lowest point plus [`PRIOR_GROUND_CLEARANCE`], when the column is person-tall) and below a
-/// person's height over it. Partial scans (few points) only have to respect the upper limits.
+/// frame) in a [`PRIOR_WINDOW`] footprint around `center`, above the local ground (the lowest
+/// point of their third of the window plus [`PRIOR_GROUND_CLEARANCE`], when the column is
+/// person-tall) and below a person's height over it. Partial scans (few points) only have to respect the upper limits.
 pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
     let (s, c) = (libm::sinf(yaw), libm::cosf(yaw));
     let half = 0.5 * PRIOR_WINDOW;
@@ -19,12 +19,25 @@ pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
         let across = -s * dx + c * dy;
         (along.abs() <= half && across.abs() <= half).then_some([along, across, p.z])
     };
-    let (lowest, highest) = crop
-        .iter()
-        .filter_map(footprint)
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| {
-            (l.min(p[2]), h.max(p[2]))
-        });
+    // The ground, cell by cell (3 × 3 over the window), so a slope's uphill ground does not
+    // count as support; a cell without points takes the window's lowest.
+    let cell = |q: &[f32; 3]| -> usize {
+        let index = |v: f32| (((v + half) / PRIOR_WINDOW * 3.0) as usize).min(2);
+        index(q[0]) * 3 + index(q[1])
+    };
+    let mut ground = [f32::INFINITY; 9];
+    let (mut lowest, mut highest) = (f32::INFINITY, f32::NEG_INFINITY);
+    for q in crop.iter().filter_map(footprint) {
+        let g = &mut ground[cell(&q)];
+        *g = g.min(q[2]);
+        lowest = lowest.min(q[2]);
+        highest = highest.max(q[2]);
+    }
+    for g in &mut ground {
+        if !g.is_finite() {
+            *g = lowest;
+        }
+    }
     // Only a column as tall as a person can stand on visible ground; a thin band of points
     // (a partial scan) keeps all its points.
     let clearance = if highest - lowest >= PRIOR_HEIGHT.0 {
@@ -32,14 +45,11 @@ pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
     } else {
         0.0
     };
-    let (bottom, top) = (
-        lowest + clearance,
-        lowest + clearance + PRIOR_HEIGHT.1 + PRIOR_SLACK,
-    );
     let mut count = 0usize;
     let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
     for q in crop.iter().filter_map(footprint) {
-        if q[2] < bottom || q[2] > top {
+        let bottom = ground[cell(&q)] + clearance;
+        if q[2] < bottom || q[2] > bottom + PRIOR_HEIGHT.1 + PRIOR_SLACK {
             continue;
         }
         count += 1;
@@ -103,6 +113,25 @@ mod tests {
         crop.push(Point::new(0.4, 0.2, -1.72, 0.0)); // ground beside the feet
         crop.push(Point::new(2.0, 0.0, -3.0, 0.0)); // a ditch farther away
         assert_eq!(ground_under(&crop, &[0.0, 0.0, -0.8]), Some(-1.72));
+    }
+
+    #[test]
+    fn a_person_on_a_steep_slope_is_person_sized() {
+        // Ground rising 0.3 m per metre along x, the person standing at the origin on it.
+        let mut crop: Vec<Point> = column(-1.7, 0.0, [0.0, 0.0]).collect();
+        for i in -9..=9 {
+            for j in -9..=9 {
+                let (x, y) = (i as f32 * 0.1, j as f32 * 0.1);
+                crop.push(Point::new(x, y, -1.75 + 0.3 * x, 0.0));
+            }
+        }
+        assert!(person_sized(&crop, &[0.0, 0.0, -0.85], 0.0));
+        // Flat ground only (no person): nothing stands there.
+        let flat: Vec<Point> = crop[40..]
+            .iter()
+            .map(|p| Point::new(p.x, p.y, -1.75, 0.0))
+            .collect();
+        assert!(!person_sized(&flat, &[0.0, 0.0, -0.85], 0.0));
     }
 
     #[test]
