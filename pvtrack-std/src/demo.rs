@@ -22,7 +22,7 @@ pub struct DemoArgs {
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// The robot scenario.
-    #[arg(long, default_value = "crowd-crossing")]
+    #[arg(long, default_value = "corridor")]
     pub scenario: String,
     /// LiDAR frames (10 Hz) to simulate.
     #[arg(long, default_value_t = 80)]
