@@ -25,7 +25,8 @@ fn png_size(path: &Path) -> (u32, u32) {
 /// The figure after `key` on the demo's last line, e.g. `Success 61.2`.
 fn figure(line: &str, key: &str) -> f32 {
     let rest = &line[line.find(key).unwrap_or_else(|| panic!("{key} in {line}")) + key.len()..];
-    rest.split_whitespace().next().unwrap().parse().unwrap()
+    let number = rest.split_whitespace().next().unwrap();
+    number.trim_end_matches(',').parse().unwrap()
 }
 
 #[test]
