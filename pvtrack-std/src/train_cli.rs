@@ -121,7 +121,7 @@ pub fn load_tracklets(
             continue;
         }
         let calib = dir.calib(scene)?;
-        let odometry = read_odometry(&dir.root().join("odometry").join(format!("{scene:04}.txt")))?;
+        let odometry = read_odometry(&dir.odometry_path(scene))?;
         let mut needed: Vec<u32> = tracklets
             .iter()
             .flat_map(|t| t.frames.iter().map(|f| f.frame))

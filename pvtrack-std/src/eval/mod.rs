@@ -175,11 +175,7 @@ pub fn run_tracklet(
     let mut truth = Vec::with_capacity(tracklet.frames.len());
     let mut outputs = Vec::with_capacity(tracklet.frames.len());
     let mut tracker_time = Duration::ZERO;
-    let odometry = read_odometry(
-        &dir.root()
-            .join("odometry")
-            .join(format!("{:04}.txt", tracklet.scene)),
-    )?;
+    let odometry = read_odometry(&dir.odometry_path(tracklet.scene))?;
     for (i, label) in tracklet.frames.iter().enumerate() {
         let gt = label.label.to_lidar_box(calib, Rectification::Ignore);
         let points = dir.points(tracklet.scene, label.frame)?;

@@ -99,6 +99,12 @@ impl TrackingDir {
         self.root.join(format!("label_02/{scene:04}.txt"))
     }
 
+    /// `odometry/SSSS.txt`: a robot's odometry and attitude per scan (`pvtrack sim robot`
+    /// writes it; KITTI itself has none).
+    pub fn odometry_path(&self, scene: u32) -> PathBuf {
+        self.root.join(format!("odometry/{scene:04}.txt"))
+    }
+
     /// The scenes that have a label file, sorted.
     pub fn scenes(&self) -> Result<Vec<u32>, KittiError> {
         numbered_files(&self.root.join("label_02"), ".txt")

@@ -132,12 +132,7 @@ pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCl
         }
     }
     write_label_02(&out.label_path(ROBOT_SCENE), &labels)?;
-    write_text(
-        &partial
-            .join("odometry")
-            .join(format!("{ROBOT_SCENE:04}.txt")),
-        &odometry,
-    )?;
+    write_text(&out.odometry_path(ROBOT_SCENE), &odometry)?;
     let dropped = frames.iter().filter(|f| f.scan.is_none()).count();
     let about = format!(
         "{}lidar = {:?}\nseed = {}\nlidar_frames = {}\ncamera_frames = {cameras}\n\
