@@ -89,13 +89,14 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     let dir = TrackingDir::new(&scene);
     if let Some(run) = runs.iter().find(|r| r.tracklet.track_id == TARGET_ID) {
+        let calib = dir.calib(0)?;
         let (first, last) = (run.truth.len() / 2, run.truth.len().saturating_sub(1));
         for (i, name) in [
             (first, "demo_track_middle.png"),
             (last, "demo_track_last.png"),
         ] {
             let frame = run.tracklet.frames[i].frame;
-            let image = render_frame(&dir, 0, frame, &run.truth[i], &run.outputs[i])?;
+            let image = render_frame(&dir, 0, frame, &calib, &run.truth[i], &run.outputs[i])?;
             let path = args.out.join(name);
             write_image(&path, &image)?;
             println!("wrote {} (frame {frame})", path.display());

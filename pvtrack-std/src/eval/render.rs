@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use image::{imageops, Rgb, RgbImage};
-use pvtrack_geometry::Box3;
+use pvtrack_geometry::{Box3, Calib};
 use pvtrack_tracker::{TrackOutput, TrackState};
 
 use super::TrackletRun;
@@ -27,11 +27,13 @@ fn state_colour(state: TrackState) -> Rgb<u8> {
     }
 }
 
-/// One frame's overlay: camera (if the folder has one) left, bird's-eye view right.
+/// One frame's overlay: camera (if the folder has one) left, bird's-eye view right; `calib`
+/// is the scene's.
 pub fn render_frame(
     dir: &TrackingDir,
     scene: u32,
     frame: u32,
+    calib: &Calib,
     truth: &Box3,
     output: &TrackOutput,
 ) -> Result<RgbImage, KittiError> {
@@ -56,13 +58,12 @@ pub fn render_frame(
     bev.draw_box(&mut top, &output.bbox, 1, colour);
 
     let camera = if dir.image_path(scene, frame).exists() {
-        let calib = dir.calib(scene)?;
         let mut image = dir.image(scene, frame)?;
-        draw_projected_points(&mut image, &points, &calib, 0, |_, depth| {
+        draw_projected_points(&mut image, &points, calib, 0, |_, depth| {
             depth_colour(depth, 1.0, 20.0)
         });
-        draw_projected_box(&mut image, truth, &calib, 1, TRUTH);
-        draw_projected_box(&mut image, &output.bbox, &calib, 1, colour);
+        draw_projected_box(&mut image, truth, calib, 1, TRUTH);
+        draw_projected_box(&mut image, &output.bbox, calib, 1, colour);
         Some(image)
     } else {
         None
@@ -87,8 +88,9 @@ pub fn render_runs(
     let mut written = Vec::new();
     for run in runs {
         let t = &run.tracklet;
+        let calib = dir.calib(t.scene)?;
         for ((label, truth), output) in t.frames.iter().zip(&run.truth).zip(&run.outputs) {
-            let image = render_frame(dir, t.scene, label.frame, truth, output)?;
+            let image = render_frame(dir, t.scene, label.frame, &calib, truth, output)?;
             let path = out.join(format!(
                 "{:04}_{:04}_{:06}.png",
                 t.scene, t.track_id, label.frame

@@ -35,11 +35,6 @@ impl Prepared {
     pub fn local_to_sensor(&self) -> &Isometry {
         &self.local_to_sensor
     }
-
-    /// The previous box, moved by the ego-motion when odometry was given (scan frame).
-    pub fn reference(&self) -> &Box3 {
-        &self.tracked.bbox
-    }
 }
 
 impl PvTracker<'_, '_> {

@@ -42,11 +42,6 @@ impl Adam {
         Ok(Self { vars, steps: 0 })
     }
 
-    /// Steps taken so far.
-    pub fn steps(&self) -> u64 {
-        self.steps
-    }
-
     /// One step of size `lr` along `grads` (parameters without a gradient stay put).
     pub fn step(&mut self, grads: &GradStore, lr: f64) -> Result<(), TrainError> {
         self.steps += 1;

@@ -98,16 +98,21 @@ impl Augment {
     };
 }
 
+/// A uniform draw in `[0, 1)`.
+fn unit(rng: &mut SplitMix64) -> f32 {
+    rng.uniform(0.5) + 0.5
+}
+
 /// A standard normal draw (Box–Muller).
-pub(crate) fn normal(rng: &mut SplitMix64) -> f32 {
-    let u1 = (rng.uniform(0.5) + 0.5).max(1e-7);
-    let u2 = rng.uniform(0.5) + 0.5;
+fn normal(rng: &mut SplitMix64) -> f32 {
+    let u1 = unit(rng).max(1e-7);
+    let u2 = unit(rng);
     libm::sqrtf(-2.0 * libm::logf(u1)) * libm::cosf(core::f32::consts::TAU * u2)
 }
 
 /// Whether a draw in `[0, 1)` falls under `p`.
 fn chance(rng: &mut SplitMix64, p: f32) -> bool {
-    rng.uniform(0.5) + 0.5 < p
+    unit(rng) < p
 }
 
 fn perturbed(b: &Box3, rng: &mut SplitMix64, xy: f32, yaw: f32) -> Box3 {
@@ -124,7 +129,7 @@ fn perturbed(b: &Box3, rng: &mut SplitMix64, xy: f32, yaw: f32) -> Box3 {
 
 /// The frame's points after dropout and a tilt about the target's centre.
 fn augmented_points(f: &TrackFrame, rng: &mut SplitMix64, a: &Augment) -> Vec<Point> {
-    let keep = 1.0 - (rng.uniform(0.5) + 0.5) * a.dropout;
+    let keep = 1.0 - unit(rng) * a.dropout;
     let (roll, pitch) = (rng.uniform(a.tilt), rng.uniform(a.tilt));
     let c = f.truth.center;
     let about = Isometry::translation(c[0], c[1], c[2])
@@ -132,7 +137,7 @@ fn augmented_points(f: &TrackFrame, rng: &mut SplitMix64, a: &Augment) -> Vec<Po
         * Isometry::translation(-c[0], -c[1], -c[2]);
     let mut out = Vec::with_capacity(f.points.len());
     for p in &f.points {
-        if keep < 1.0 && rng.uniform(0.5) + 0.5 >= keep {
+        if keep < 1.0 && unit(rng) >= keep {
             continue;
         }
         out.push(p.transformed(&about));

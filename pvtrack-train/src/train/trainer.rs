@@ -97,6 +97,7 @@ fn sample_seed(seed: u64, epoch: usize, index: usize) -> u64 {
 }
 
 /// Sums and counts of a worker's samples.
+#[derive(Default)]
 struct WorkerResult {
     grads: Option<GradStore>,
     sums: [f32; 5],
@@ -136,20 +137,23 @@ fn run_chunk(
         for (s, p) in sums[1..].iter_mut().zip(loss.parts) {
             *s += p;
         }
-        let best = out
-            .proposals()?
-            .into_iter()
-            .max_by(|a, b| a.score.total_cmp(&b.score));
-        if let Some(p) = best {
-            let c = sample.target.center;
-            centre_error += ((p.center[0] - c[0]).powi(2) + (p.center[1] - c[1]).powi(2)).sqrt();
-        }
         count += 1;
         if backward_scale.is_some() {
             total = Some(match total {
                 Some(t) => (t + loss.total)?,
                 None => loss.total,
             });
+        } else {
+            // Validation only: how far the best-scoring proposal lands from the truth.
+            let best = out
+                .proposals()?
+                .into_iter()
+                .max_by(|a, b| a.score.total_cmp(&b.score));
+            if let Some(p) = best {
+                let c = sample.target.center;
+                centre_error +=
+                    ((p.center[0] - c[0]).powi(2) + (p.center[1] - c[1]).powi(2)).sqrt();
+            }
         }
     }
     let grads = match (total, backward_scale) {
@@ -193,12 +197,7 @@ fn parallel(
             })
             .collect()
     });
-    let mut merged = WorkerResult {
-        grads: None,
-        sums: [0.0; 5],
-        centre_error: 0.0,
-        count: 0,
-    };
+    let mut merged = WorkerResult::default();
     for r in results {
         let r = r?;
         for (m, s) in merged.sums.iter_mut().zip(r.sums) {
@@ -288,12 +287,7 @@ pub fn train(
         let mut rng = SplitMix64::new(config.seed ^ (epoch as u64).wrapping_mul(0x1234_5677));
         let mut list = samples.clone();
         shuffle(&mut list, &mut rng);
-        let mut totals = WorkerResult {
-            grads: None,
-            sums: [0.0; 5],
-            centre_error: 0.0,
-            count: 0,
-        };
+        let mut totals = WorkerResult::default();
         for (b, batch) in list.chunks(config.batch.max(1)).enumerate() {
             let items: Vec<(usize, usize, u64)> = batch
                 .iter()
