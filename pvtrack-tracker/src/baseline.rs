@@ -273,7 +273,8 @@ impl SingleTracker for BaselineTracker {
                 }
             }
             other => {
-                self.anti_shake.record_missing();
+                self.anti_shake
+                    .record_missing(other.map_or(0.0, |(r, _)| r));
                 t.bbox = predicted;
                 let state = if self.anti_shake.is_lost() {
                     TrackState::Lost

@@ -121,3 +121,6 @@ pub const VIEW_OFFSET: f32 = 0.6;
 pub const PRIOR_GROUND_CLEARANCE: f32 = 0.2;
 /// Horizontal radius around a proposal in which the tracker looks for the ground it stands on (m).
 pub const GROUND_RADIUS: f32 = 0.6;
+/// Fastest a person is carried while the tracker compensates a missing target (a brisk run),
+/// metres per second.
+pub const MAX_PERSON_SPEED: f32 = 3.0;

@@ -55,6 +55,19 @@ impl PvTracker<'_, '_> {
             }
         }
         let compensating = self.config.ablation.anti_shake && self.anti_shake.missing() > 0;
+        if compensating {
+            // A missing person keeps walking: carry the box at their recent pace. Once Lost
+            // the guess is worth nothing; search where they were last seen.
+            let [x, y, z] = t.bbox.center;
+            let center = match self.anti_shake.last_seen() {
+                Some(seen) if self.anti_shake.is_lost() => [seen.x, seen.y, z],
+                _ => {
+                    let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
+                    [x + step.x, y + step.y, z]
+                }
+            };
+            t.bbox = Box3 { center, ..t.bbox };
+        }
         Some(self.prepare_search(frame, t, &level, compensating))
     }
 
@@ -241,7 +254,7 @@ impl PvTracker<'_, '_> {
                 }
             }
             None => {
-                self.anti_shake.record_missing();
+                self.anti_shake.record_missing(response);
                 let state = if self.anti_shake.is_lost() {
                     TrackState::Lost
                 } else {
