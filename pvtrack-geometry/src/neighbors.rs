@@ -33,32 +33,48 @@ pub fn knn(
         return Err(GeometryError::NonFinite);
     }
     let k = indices.len();
+    // Phase 1: the first k finite points, kept sorted.
     let mut found = 0;
     let mut any_finite = false;
+    let mut next = points.len();
     for (i, p) in points.iter().enumerate() {
+        // (With k = 0 only whether any point is finite matters.)
+        if found == k && any_finite {
+            next = i;
+            break;
+        }
         if !p.is_finite() {
             continue;
         }
         any_finite = true;
-        if k == 0 {
-            continue;
+        if k > 0 {
+            insert_sorted(indices, distances, found, p.distance_squared(query), i);
+            found += 1;
         }
-        // A sum of squares of finite differences: never NaN, at worst +∞.
-        let d = p.distance_squared(query);
-        // A later point at an equal distance loses to the one already kept.
-        if found == k && d >= distances[k - 1] {
-            continue;
+    }
+    // Phase 2 (the list is full): a point enters only when strictly nearer than the farthest
+    // kept, so a later point at an equal distance loses. Distances come eight at a time with no
+    // branch (the loop vectorises); a non-finite point's distance is NaN or +∞, never below
+    // the bound, so it is rejected by the same compare. Only the rare entrant is checked.
+    if found == k && k > 0 {
+        const CHUNK: usize = 8;
+        let rest = &points[next..];
+        let mut worst = distances[k - 1];
+        let mut d = [0.0f32; CHUNK];
+        for (c, chunk) in rest.chunks(CHUNK).enumerate() {
+            for (dj, p) in d.iter_mut().zip(chunk) {
+                *dj = p.distance_squared(query);
+            }
+            if !d[..chunk.len()].iter().any(|&dj| dj < worst) {
+                continue;
+            }
+            for (j, p) in chunk.iter().enumerate() {
+                if d[j] < worst && p.is_finite() {
+                    insert_sorted(indices, distances, k - 1, d[j], next + c * CHUNK + j);
+                    worst = distances[k - 1];
+                }
+            }
         }
-        // Start at the next empty slot, or evict the farthest when full.
-        let mut j = found.min(k - 1);
-        found = (found + 1).min(k);
-        while j > 0 && distances[j - 1] > d {
-            distances[j] = distances[j - 1];
-            indices[j] = indices[j - 1];
-            j -= 1;
-        }
-        distances[j] = d;
-        indices[j] = i;
     }
     if !any_finite {
         return Err(GeometryError::EmptyInput);
@@ -68,6 +84,20 @@ pub fn knn(
         indices[j] = indices[found - 1];
     }
     Ok(found)
+}
+
+/// Puts `(d, i)` into the sorted `distances[..=last]` / `indices[..=last]`, shifting the larger
+/// ones up (the one at `last` is overwritten); equal distances stay ahead of it.
+#[inline(always)]
+fn insert_sorted(indices: &mut [usize], distances: &mut [f32], last: usize, d: f32, i: usize) {
+    let mut j = last;
+    while j > 0 && distances[j - 1] > d {
+        distances[j] = distances[j - 1];
+        indices[j] = indices[j - 1];
+        j -= 1;
+    }
+    distances[j] = d;
+    indices[j] = i;
 }
 
 /// Ball query as PointNet++ does it: the first `out.len()` points (in input

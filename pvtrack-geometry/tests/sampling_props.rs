@@ -41,6 +41,28 @@ proptest! {
         }
     }
 
+    /// Many equal distances (a few distinct points, repeated): ties go to the lower index, in
+    /// both the filling and the full-list phases.
+    #[test]
+    fn knn_breaks_ties_like_brute_force(
+        distinct in prop::collection::vec(any_point(3.0), 1..5),
+        picks in prop::collection::vec(0usize..5, 1..60),
+        k in 1usize..20,
+    ) {
+        let cloud: Vec<Point> = picks.iter().map(|&i| distinct[i % distinct.len()]).collect();
+        let query = Point::new(0.0, 0.0, 0.0, 0.0);
+        let mut idx = vec![usize::MAX; k];
+        let mut d2 = vec![f32::NAN; k];
+        let found = knn(&cloud, &query, &mut idx, &mut d2).unwrap();
+        let mut oracle: Vec<(f32, usize)> =
+            finite(&cloud).iter().map(|&(i, p)| (p.distance_squared(&query), i)).collect();
+        oracle.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        prop_assert_eq!(found, k.min(oracle.len()));
+        for j in 0..k {
+            prop_assert_eq!((d2[j], idx[j]), oracle[j.min(found - 1)], "slot {}", j);
+        }
+    }
+
     #[test]
     fn ball_query_matches_its_definition(
         cloud in cloud_with_junk(120),

@@ -1,6 +1,7 @@
 //! Element-wise activations and the row softmax, all in place.
 
 use crate::config::LANES;
+use crate::exp::exp;
 use crate::linear::fold;
 
 /// `x = max(x, 0)`.
@@ -10,11 +11,39 @@ pub fn relu(x: &mut [f32]) {
     }
 }
 
-/// GELU in its exact erf form, `0.5·x·(1 + erf(x/√2))` (torch's default, candle's `gelu_erf`),
-/// not the tanh approximation.
+/// GELU in its erf form, `0.5·x·(1 + erf(x/√2))` (torch's default, candle's `gelu_erf`), not
+/// the tanh approximation; `erf` is [`erf`], within 6·10⁻⁷ of the true value.
 pub fn gelu(x: &mut [f32]) {
     for v in x.iter_mut() {
-        *v = 0.5 * *v * (1.0 + libm::erff(*v * core::f32::consts::FRAC_1_SQRT_2));
+        *v = 0.5 * *v * (1.0 + erf(*v * core::f32::consts::FRAC_1_SQRT_2));
+    }
+}
+
+/// `erf(x)` by Abramowitz & Stegun 7.1.26, `1 − t·(a₁ + a₂t + … + a₅t⁴)·e^(−x²)` with
+/// `t = 1 / (1 + p|x|)` (absolute error below 1.5·10⁻⁷ in exact arithmetic), odd in `x`.
+/// Branch-free over [`exp`], so a loop of it vectorises; `libm::erff` was 5 % of an update.
+#[inline(always)]
+pub fn erf(x: f32) -> f32 {
+    const P: f32 = 0.327_591_1;
+    const A: [f32; 5] = [
+        0.254_829_6,
+        -0.284_496_74,
+        1.421_413_7,
+        -1.453_152_1,
+        1.061_405_4,
+    ];
+    let z = x.abs();
+    let t = 1.0 / (1.0 + P * z);
+    let mut poly = A[4];
+    poly = poly * t + A[3];
+    poly = poly * t + A[2];
+    poly = poly * t + A[1];
+    poly = poly * t + A[0];
+    let magnitude = 1.0 - poly * t * exp(-z * z);
+    if x < 0.0 {
+        -magnitude
+    } else {
+        magnitude
     }
 }
 
@@ -27,7 +56,7 @@ pub fn softmax_rows(x: &mut [f32], width: usize) {
     for row in x.chunks_exact_mut(width) {
         let max = row.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
         for v in row.iter_mut() {
-            *v = libm::expf(*v - max);
+            *v = exp(*v - max);
         }
         let inv = 1.0 / sum(row);
         for v in row.iter_mut() {
@@ -64,6 +93,21 @@ mod tests {
         assert!((x[0] + x[1] + x[2] - 1.0).abs() < 1e-6);
         assert!(x[1] > x[0] && x[0] > x[2]);
         assert!((x[3] - 1.0 / 3.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn erf_agrees_with_libm() {
+        let mut worst = 0.0f32;
+        for i in -6000..=6000 {
+            let x = i as f32 * 1e-3;
+            worst = worst.max((erf(x) - libm::erff(x)).abs());
+        }
+        // The formula's 1.5·10⁻⁷ plus the rounding of `1 − …` in f32.
+        assert!(worst < 6e-7, "worst absolute error {worst:e}");
+        assert!(erf(0.0).abs() < 2e-7);
+        assert_eq!(erf(f32::INFINITY), 1.0);
+        assert_eq!(erf(f32::NEG_INFINITY), -1.0);
+        assert!(erf(f32::NAN).is_nan());
     }
 
     #[test]

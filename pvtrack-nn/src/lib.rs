@@ -3,7 +3,8 @@
 //! Tensors are views over caller-owned slices ([`Tensor`], [`TensorMut`]), row-major; feature
 //! maps are HWC (see [`conv`]). A model's activations come out of one [`Arena`] sized at compile
 //! time. Every kernel checks shapes and answers an [`NnError`] instead of panicking; transcendental
-//! functions come from `libm` only, so firmware and Linux compute the same bits.
+//! functions come from `libm` or from [`exp`] (plain IEEE arithmetic), so firmware and Linux
+//! compute the same bits.
 #![cfg_attr(not(test), no_std)]
 #![deny(missing_docs)]
 
@@ -14,6 +15,7 @@ pub mod config;
 pub mod conv;
 pub mod crc32;
 pub mod error;
+pub mod exp;
 mod gemm;
 pub mod linear;
 pub mod norm;

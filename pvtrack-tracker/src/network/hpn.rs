@@ -25,7 +25,7 @@ use crate::config::{
 
 /// The logistic function, saturating cleanly for large |x|.
 pub(crate) fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + libm::expf(-x))
+    1.0 / (1.0 + pvtrack_nn::exp::exp(-x))
 }
 
 /// The seed and proposal MLPs.

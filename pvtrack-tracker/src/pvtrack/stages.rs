@@ -207,20 +207,30 @@ impl PvTracker<'_, '_> {
         } = *prepared;
         let ablation = self.config.ablation;
         let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
-        let mut best: Option<Proposal> = None;
-        for p in proposals.iter().copied() {
+        // Candidates inside the region, best score first (ties: the earlier proposal), so the
+        // priors, the costly test, run only until one passes.
+        let mut order = [0usize; PROPOSALS];
+        let mut candidates = 0;
+        for (i, p) in proposals.iter().enumerate() {
             let finite = p.center.iter().all(|v| v.is_finite()) && p.yaw.is_finite();
             let inside = finite && (0..3).all(|k| p.center[k].abs() <= half[k]);
-            if !(inside && p.score.is_finite() && p.score > 0.0) {
-                continue;
-            }
-            if ablation.priors && !person_sized(&self.crop[..cropped], &p.center, p.yaw) {
-                continue;
-            }
-            if best.is_none_or(|b| p.score > b.score) {
-                best = Some(p);
+            if inside && p.score.is_finite() && p.score > 0.0 {
+                order[candidates] = i;
+                candidates += 1;
             }
         }
+        let order = &mut order[..candidates];
+        // Ties go to the lower index: the same winner as a scan for the first maximum.
+        order.sort_unstable_by(|&a, &b| {
+            proposals[b]
+                .score
+                .total_cmp(&proposals[a].score)
+                .then(a.cmp(&b))
+        });
+        let best = order
+            .iter()
+            .map(|&i| proposals[i])
+            .find(|p| !ablation.priors || person_sized(&self.crop[..cropped], &p.center, p.yaw));
         let response = best.map_or(0.0, |p| p.score);
         let accepted = match best {
             Some(_) if ablation.anti_shake => self.anti_shake.accepts(response),
