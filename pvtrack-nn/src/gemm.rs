@@ -195,29 +195,20 @@ fn linear_with<const R: usize>(
         let cols = TILE_COLS.min(out_f - o0);
         for k0 in (0..in_f).step_by(PANEL_DEPTH) {
             let depth = PANEL_DEPTH.min(in_f - k0);
-            for (i, packed) in panel.chunks_exact_mut(TILE_COLS).take(depth).enumerate() {
-                for (j, p) in packed.iter_mut().enumerate() {
-                    // Columns past `out_f` get zero weights; their sums are never stored.
-                    let o = (o0 + j).min(out_f - 1);
-                    let keep = if j < cols { 1.0 } else { 0.0 };
-                    *p = weight[o * in_f + k0 + i] * keep;
-                }
-            }
+            pack_panel(&mut panel, weight, in_f, o0, cols, k0, depth);
             for r0 in (0..rows).step_by(R) {
                 let live = R.min(rows - r0);
                 // Rows past the end repeat the last row; their sums are never stored.
                 let row = |t: usize| (r0 + t).min(rows - 1);
                 let mut acc: Tile<R> = [[0.0; TILE_COLS]; R];
                 for (t, acc_row) in acc.iter_mut().enumerate() {
-                    let out_row = &output[row(t) * out_f..][..out_f];
-                    for (j, a) in acc_row.iter_mut().enumerate().take(cols) {
-                        *a = match (k0, bias) {
-                            (0, Some(bias)) => bias[o0 + j],
-                            (0, None) => 0.0,
-                            // A later panel continues the partial sums already stored.
-                            _ => out_row[o0 + j],
-                        };
-                    }
+                    let start: &[f32] = match (k0, bias) {
+                        (0, Some(bias)) => &bias[o0..o0 + cols],
+                        (0, None) => &[0.0; TILE_COLS][..cols],
+                        // A later panel continues the partial sums already stored.
+                        _ => &output[row(t) * out_f + o0..][..cols],
+                    };
+                    acc_row[..cols].copy_from_slice(start);
                 }
                 let x = core::array::from_fn(|t| &input[row(t) * in_f + k0..][..depth]);
                 kernel(&mut acc, x, &panel, depth);
@@ -226,6 +217,41 @@ fn linear_with<const R: usize>(
                     out_row[o0..o0 + cols].copy_from_slice(&acc_row[..cols]);
                 }
             }
+        }
+    }
+}
+
+/// Packs `weight[o0 + j][k0 + i]` into `panel[i][j]` for `i < depth`, `j < TILE_COLS`;
+/// columns past `cols` (past `out_f`) get zero weights, their sums are never stored.
+#[inline(always)]
+fn pack_panel(
+    panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
+    weight: &[f32],
+    in_f: usize,
+    o0: usize,
+    cols: usize,
+    k0: usize,
+    depth: usize,
+) {
+    let panel = &mut panel[..depth * TILE_COLS];
+    if cols == TILE_COLS {
+        // A full tile: eight weight rows read side by side, no clamp or mask per element.
+        let rows: [&[f32]; TILE_COLS] =
+            core::array::from_fn(|j| &weight[(o0 + j) * in_f + k0..][..depth]);
+        for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
+            for (p, row) in packed.iter_mut().zip(&rows) {
+                *p = row[i];
+            }
+        }
+        return;
+    }
+    for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
+        for (j, p) in packed.iter_mut().enumerate() {
+            *p = if j < cols {
+                weight[(o0 + j) * in_f + k0 + i]
+            } else {
+                0.0
+            };
         }
     }
 }
