@@ -202,13 +202,18 @@ fn linear_with<const R: usize>(
                 let row = |t: usize| (r0 + t).min(rows - 1);
                 let mut acc: Tile<R> = [[0.0; TILE_COLS]; R];
                 for (t, acc_row) in acc.iter_mut().enumerate() {
-                    let start: &[f32] = match (k0, bias) {
-                        (0, Some(bias)) => &bias[o0..o0 + cols],
-                        (0, None) => &[0.0; TILE_COLS][..cols],
-                        // A later panel continues the partial sums already stored.
-                        _ => &output[row(t) * out_f + o0..][..cols],
-                    };
-                    acc_row[..cols].copy_from_slice(start);
+                    let out_row = &output[row(t) * out_f..][..out_f];
+                    // Element by element from the source (a slice copy or skipping the zero
+                    // case stops LLVM keeping the Cortex-M7 accumulators in registers: 20 %
+                    // more instructions there).
+                    for (j, a) in acc_row.iter_mut().enumerate().take(cols) {
+                        *a = match (k0, bias) {
+                            (0, Some(bias)) => bias[o0 + j],
+                            (0, None) => 0.0,
+                            // A later panel continues the partial sums already stored.
+                            _ => out_row[o0 + j],
+                        };
+                    }
                 }
                 let x = core::array::from_fn(|t| &input[row(t) * in_f + k0..][..depth]);
                 kernel(&mut acc, x, &panel, depth);

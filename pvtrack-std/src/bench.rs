@@ -10,8 +10,8 @@ use std::time::Instant;
 use pvtrack_geometry::{Box3, Calib, Point};
 use pvtrack_sim::robot::TARGET_ID;
 use pvtrack_sim::{RobotLidar, RobotSim, Scenario};
-use pvtrack_tracker::network::{container_len, random_init, write_container, NetworkArena};
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::{container_len, random_init, write_container};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker};
 
 use crate::demo::SHIPPED_MODEL;
@@ -165,10 +165,10 @@ pub fn time_updates(
     scene: &Scene,
 ) -> Result<Timings, Box<dyn std::error::Error>> {
     let network = model.network()?;
-    let mut arena = Box::new(NetworkArena::new());
+    let mut storage = Box::new(PvStorage::new());
     let mut tracker = Box::new(PvTracker::new(
         network,
-        &mut arena,
+        &mut storage,
         PvTrackerConfig::DEFAULT,
     ));
     let first = scene.frames.first().ok_or("the scene has no frames")?;

@@ -17,8 +17,7 @@ use std::time::{Duration, Instant};
 use pvtrack_geometry::{Box3, Calib, Point};
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
 use pvtrack_tracker::link::{FrameDecoder, Message};
-use pvtrack_tracker::network::NetworkArena;
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::reporter::TargetReporter;
 use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackState};
 
@@ -298,11 +297,11 @@ pub fn track_scans(
     let mut next_frame = 0;
 
     let model = args.model.as_deref().map(ModelFile::read).transpose()?;
-    let mut arena = Box::new(NetworkArena::new());
+    let mut storage = Box::new(PvStorage::new());
     let mut tracker: Box<dyn SingleTracker + '_> = match &model {
         Some(m) => Box::new(PvTracker::new(
             m.network()?,
-            &mut arena,
+            &mut storage,
             PvTrackerConfig::DEFAULT,
         )),
         None => Box::new(BaselineTracker::new(BaselineConfig::default())),

@@ -16,7 +16,7 @@ use pvtrack_tracker::network::{
     container_len, macs_per_frame, random_init, write_container, BranchInput, ModelConfig, Network,
     NetworkArena, Stages,
 };
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker};
 
 #[repr(C, align(16))]
@@ -77,16 +77,14 @@ fn time(camera: Option<(ImageView<'_>, &Calib)>) {
     let network = Network::load(&weights).expect("load");
     let mut arena = Box::new(NetworkArena::new());
     println!(
-        "sizes: PvTracker {} KiB inline, NetworkArena {} KiB",
+        "sizes: PvTracker {} KiB, PvStorage {} KiB (of it NetworkArena {} KiB)",
         std::mem::size_of::<PvTracker<'_, '_>>() / 1024,
+        std::mem::size_of::<PvStorage>() / 1024,
         std::mem::size_of::<NetworkArena>() / 1024
     );
     time_forward(&network, &mut arena);
-    let mut tracker = Box::new(PvTracker::new(
-        network,
-        &mut arena,
-        PvTrackerConfig::DEFAULT,
-    ));
+    let mut storage = Box::new(PvStorage::new());
+    let mut tracker = PvTracker::new(network, &mut storage, PvTrackerConfig::DEFAULT);
 
     let scans: Vec<Vec<Point>> = (0..20).map(|t| scene(6.0, 0.05 * t as f32)).collect();
     let frame = |t: usize| Frame {

@@ -9,8 +9,8 @@ use nalgebra::{Matrix3, Matrix3x4};
 use network_support::seeded_weights;
 use pvtrack_geometry::{Box3, Calib, Point};
 use pvtrack_nn::Weights;
-use pvtrack_tracker::network::{ModelConfig, Network, NetworkArena};
-use pvtrack_tracker::pvtrack::{Ablation, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::{ModelConfig, Network};
+use pvtrack_tracker::pvtrack::{Ablation, PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker};
 
 struct Rng(u64);
@@ -101,8 +101,8 @@ fn hostile_scans_never_panic_or_give_nan() {
     ];
     for config in configs {
         let network = Network::load(&weights).unwrap();
-        let mut arena = Box::new(NetworkArena::new());
-        let mut tracker = PvTracker::new(network, &mut arena, config);
+        let mut storage = Box::new(PvStorage::new());
+        let mut tracker = PvTracker::new(network, &mut storage, config);
         let start = Box3::new([5.0, 0.0, -0.9], 0.5, 0.6, 1.7, 0.3);
         let first = scan(&mut rng, 5.0, 0.0);
         let cal = calib(&mut rng);

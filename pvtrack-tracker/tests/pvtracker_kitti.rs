@@ -11,8 +11,8 @@ use network_support::seeded_weights;
 use pvtrack_geometry::{Box3, Calib, Point, Vec3};
 use pvtrack_nn::Weights;
 use pvtrack_tracker::network::view::View;
-use pvtrack_tracker::network::{ModelConfig, Network, NetworkArena, NO_CELL};
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::{ModelConfig, Network, NO_CELL};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker, TrackState};
 
 /// `pvtrack_std::data_dir::require`, which this crate cannot depend on: the shared data path
@@ -143,8 +143,8 @@ fn tracks_the_real_pedestrian_without_nan() {
     let rgb = vec![128u8; 1242 * 375 * 3];
     for camera in [true, false] {
         let network = Network::load(&weights).unwrap();
-        let mut arena = Box::new(NetworkArena::new());
-        let mut tracker = PvTracker::new(network, &mut arena, PvTrackerConfig::DEFAULT);
+        let mut storage = Box::new(PvStorage::new());
+        let mut tracker = PvTracker::new(network, &mut storage, PvTrackerConfig::DEFAULT);
         let frame = |t: u64| Frame {
             points: &k.scan,
             image: camera.then(|| ImageView::new(1242, 375, &rgb).unwrap()),

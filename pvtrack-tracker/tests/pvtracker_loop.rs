@@ -9,8 +9,8 @@ use nalgebra::{Matrix3, Matrix3x4};
 use network_support::seeded_weights;
 use pvtrack_geometry::{Box3, Calib, Point};
 use pvtrack_nn::Weights;
-use pvtrack_tracker::network::{ModelConfig, Network, NetworkArena};
-use pvtrack_tracker::pvtrack::{Ablation, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::{ModelConfig, Network};
+use pvtrack_tracker::pvtrack::{Ablation, PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{
     Frame, ImageView, Odometry, SingleTracker, TrackError, TrackOutput, TrackState,
 };
@@ -92,8 +92,8 @@ impl Setup {
         let (buf, len) = &self.weights;
         let weights = Weights::<ModelConfig>::open(&buf.0[..*len]).unwrap();
         let network = Network::load(&weights).unwrap();
-        let mut arena = Box::new(NetworkArena::new());
-        let mut tracker = PvTracker::new(network, &mut arena, config);
+        let mut storage = Box::new(PvStorage::new());
+        let mut tracker = PvTracker::new(network, &mut storage, config);
         run(&mut tracker)
     }
 }

@@ -15,7 +15,7 @@ use criterion::Criterion;
 use pvtrack_geometry::Point;
 use pvtrack_std::bench::{bench_model, robot_scene};
 use pvtrack_tracker::network::{BranchInput, NetworkArena, Stages};
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::SingleTracker;
 use pvtrack_train::network::{BranchKind, BranchTensors, CandleNetwork};
 
@@ -41,10 +41,10 @@ fn main() {
     let (model, name) = bench_model(None).expect("load the model");
     eprintln!("update bench: weights {name}");
 
-    let mut arena = Box::new(NetworkArena::new());
+    let mut storage = Box::new(PvStorage::new());
     let mut tracker = Box::new(PvTracker::new(
         model.network().expect("the model loads"),
-        &mut arena,
+        &mut storage,
         PvTrackerConfig::DEFAULT,
     ));
     let frames = &scene.frames;

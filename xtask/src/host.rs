@@ -7,8 +7,8 @@ use pvtrack_geometry::Point;
 use pvtrack_nn::Weights;
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
 use pvtrack_tracker::link::{encode_wire, WIRE_CAPACITY};
-use pvtrack_tracker::network::{ModelConfig, Network, NetworkArena};
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::{ModelConfig, Network};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::recording::Recording;
 use pvtrack_tracker::reporter::TargetReporter;
 use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackOutput, TrackState};
@@ -85,10 +85,10 @@ pub fn run_host(recording: &[u8], camera: &Camera, kind: &TrackerKind) -> Result
                 .map_err(|e| format!("model {}: {e}", path.display()))?;
             let network =
                 Network::load(&weights).map_err(|e| format!("model {}: {e}", path.display()))?;
-            let mut arena = Box::new(NetworkArena::new());
+            let mut storage = Box::new(PvStorage::new());
             let mut tracker = Box::new(PvTracker::new(
                 network,
-                &mut arena,
+                &mut storage,
                 PvTrackerConfig::DEFAULT,
             ));
             replay(recording, Some(camera), PVTRACK.max_points, &mut *tracker)

@@ -37,7 +37,7 @@ static CAMERA: &[u8] = include_bytes!(env!("PVTRACK_CAMERA"));
 
 /// Most points one recorded scan may carry (the recorder crops to this, per
 /// tracker: `xtask/src/scene.rs`). With PvTracker the 512 KiB RAM budget
-/// holds the 256 KiB network arena, the tracker's 187 KiB and this scan.
+/// holds the tracker's 443 KiB storage (network arena and buffers) and this scan.
 #[cfg(feature = "pvtrack")]
 const MAX_POINTS: usize = 2800;
 #[cfg(not(feature = "pvtrack"))]
@@ -236,9 +236,7 @@ fn main() -> ! {
     core.SYST.enable_interrupt();
     core.SYST.enable_counter();
 
-    // SAFETY: main runs once and is the only code touching these statics
-    // (the SysTick handler uses only the atomic).
-    let points = unsafe { &mut *addr_of_mut!(POINTS) };
+    // Before the scan buffer is borrowed: the loading runs on its memory.
     #[cfg(feature = "pvtrack")]
     let tracker = match network::load() {
         Ok(t) => {
@@ -247,6 +245,9 @@ fn main() -> ! {
         }
         Err(e) => fail(e),
     };
+    // SAFETY: main runs once and is the only code touching these statics
+    // (the SysTick handler uses only the atomic).
+    let points = unsafe { &mut *addr_of_mut!(POINTS) };
     #[cfg(not(feature = "pvtrack"))]
     let tracker = {
         hprintln!("tracker baseline 0");

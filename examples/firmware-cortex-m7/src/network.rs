@@ -1,13 +1,13 @@
 //! The PVTrack tracker over weights embedded in flash (feature `pvtrack`): the container is
-//! `include_bytes!`'d 4-byte aligned (as `Weights::open` reads f32 in place), the activation
-//! arena and the tracker's inline buffers are statics.
+//! `include_bytes!`'d 4-byte aligned (as `Weights::open` reads f32 in place), the tracker's
+//! storage (activation arena and buffers) is a zeroed static.
 
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
 use pvtrack_nn::Weights;
-use pvtrack_tracker::network::{ModelConfig, Network, NetworkArena, NetworkError};
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::{ModelConfig, Network, NetworkError};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState};
 
 use crate::{ticks, Stages, Tracker};
@@ -19,7 +19,7 @@ struct Aligned<T: ?Sized>(T);
 /// The weights container, written by training and named by `cargo xtask firmware --model`.
 static WEIGHTS: &Aligned<[u8]> = &Aligned(*include_bytes!(env!("PVTRACK_WEIGHTS")));
 
-static mut ARENA: NetworkArena = NetworkArena::new();
+static mut STORAGE: PvStorage = PvStorage::new();
 static mut TRACKER: MaybeUninit<PvTracker<'static, 'static>> = MaybeUninit::uninit();
 
 /// Bytes of weights in flash.
@@ -27,39 +27,41 @@ pub fn weights_len() -> usize {
     WEIGHTS.0.len()
 }
 
-/// Opens the container, checks it against this build's model and builds the tracker in its
-/// static.
+/// Opens the container, checks it against this build's model and builds the tracker: its
+/// buffers and arena are the zeroed `STORAGE`, the few KiB of layer views go into `TRACKER`.
+/// Call before anything uses the scan buffer `POINTS`.
 pub fn load() -> Result<&'static mut PvTracker<'static, 'static>, NetworkError> {
-    // `PvTracker::new` assembles the whole 187 KiB tracker in its own frame and then copies it
-    // out (rustc/LLVM do not build it in place), and the weights' tensor table and the layer
-    // views take another ~30 KiB: far more than the ~27 KiB of stack the budget leaves. So the
-    // loading runs on a stack borrowed from the arena's memory, which nothing has used yet,
-    // and writes into the static. What the frames leave in the arena is never read: the
-    // forward pass writes every activation before reading it (the host, on a zeroed arena,
-    // answers the same boxes and link frames: `cargo xtask firmware` checks it).
-    let top = (addr_of_mut!(ARENA) as usize + core::mem::size_of::<NetworkArena>()) & !7;
+    // The weights' 12 KiB tensor table, the layer views and the moves of both need about
+    // 30 KiB of stack, more than the ~27 KiB the RAM budget leaves. So the loading runs on a
+    // stack borrowed from the scan buffer, which holds nothing yet (the first scan is decoded
+    // into it after this returns).
+    let top = (addr_of_mut!(crate::POINTS) as usize + core::mem::size_of_val(unsafe {
+        // SAFETY: only the size is read, no reference outlives this expression.
+        &*addr_of_mut!(crate::POINTS)
+    })) & !7;
     let mut result = Err(NetworkError::UnknownLayer);
-    // SAFETY: `top` is the 8-aligned end of the 256 KiB arena, unused so far and not borrowed
-    // by anything while `construct` runs on it; `construct` returns normally (panics abort).
+    // SAFETY: `top` is the 8-aligned end of the scan buffer, unused so far and not borrowed by
+    // anything while `construct` runs on it; `construct` returns normally (panics abort).
     unsafe { call_on_stack(top, construct, &mut result) };
     result?;
     // SAFETY: `construct` answered Ok, so it initialised the tracker.
     Ok(unsafe { (*addr_of_mut!(TRACKER)).assume_init_mut() })
 }
 
-/// Loads the network and builds the tracker into `TRACKER`, over the arena (whose memory is
-/// this call's stack); answers in `result`.
+/// Loads the network and builds the tracker into `TRACKER` (on the borrowed stack); answers
+/// in `result`.
 extern "C" fn construct(result: &mut Result<(), NetworkError>) {
     let network = Weights::<ModelConfig>::open(&WEIGHTS.0)
         .map_err(NetworkError::from)
         .and_then(|weights| Network::load(&weights));
     *result = network.map(|network| {
-        // SAFETY: runs once, before anything else touches the statics.
+        // SAFETY: runs once, before anything else touches the statics; the tracker holds the
+        // only reference to `STORAGE` from now on.
         unsafe {
-            let arena = &mut *addr_of_mut!(ARENA);
+            let storage = &mut *addr_of_mut!(STORAGE);
             (*addr_of_mut!(TRACKER)).write(PvTracker::new(
                 network,
-                arena,
+                storage,
                 PvTrackerConfig::DEFAULT,
             ));
         }

@@ -15,8 +15,7 @@ use std::time::{Duration, Instant};
 use pvtrack_geometry::{center_distance, iou_3d, Box3, Calib};
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
 use pvtrack_tracker::metrics::Ope;
-use pvtrack_tracker::network::NetworkArena;
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackOutput, TrackState};
 
 use crate::model::ModelFile;
@@ -143,12 +142,12 @@ fn run_tracklet_with(
         }
         (TrackerKind::Pvtrack, Some(model)) => {
             let network = model.network().map_err(|e| e.to_string())?;
-            let mut arena = Box::new(NetworkArena::new());
+            let mut storage = Box::new(PvStorage::new());
             let mut config = ablated(&args.ablate);
             if let Some(gain) = args.yaw_gain {
                 config.yaw_gain = gain;
             }
-            let mut tracker = Box::new(PvTracker::new(network, &mut arena, config));
+            let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             Ok(run_tracklet(
                 dir,
                 calib,

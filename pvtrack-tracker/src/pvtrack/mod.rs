@@ -99,7 +99,9 @@ impl<const N: usize, const PIXELS: usize> Branch<N, PIXELS> {
     const fn new() -> Self {
         Self {
             points: [ORIGIN; N],
-            cells: [NO_CELL; N],
+            // Every fill writes all cells before the network reads them; zeros keep a
+            // `static` PvStorage in `.bss` (NO_CELL would put 443 KiB into `.data`).
+            cells: [0; N],
             image: [0.0; PIXELS],
             has_image: false,
         }
@@ -132,17 +134,9 @@ impl<const N: usize, const PIXELS: usize> Branch<N, PIXELS> {
     }
 }
 
-/// The network tracker. Buffers are inline (about 190 KiB) and the activations live in a
-/// borrowed [`NetworkArena`] (256 KiB): keep both in `static`s on firmware.
-pub struct PvTracker<'w, 'a> {
-    network: Network<'w>,
-    arena: &'a mut NetworkArena,
-    config: PvTrackerConfig,
-    anti_shake: AntiShake,
-    state: Option<Tracked>,
-    /// The first box (LiDAR frame of the first scan) and its calibration, for the template view.
-    first: Box3,
-    first_calib: Option<Calib>,
+/// The tracker's large buffers: the region's crop, the network's two branch inputs and the
+/// template crops (about 187 KiB). Part of [`PvStorage`].
+struct Buffers {
     /// The region's crop, in the region's frame.
     crop: [Point; PV_CROP_POINTS],
     search: Branch<NET_SEARCH_POINTS, SEARCH_PIXELS>,
@@ -151,27 +145,70 @@ pub struct PvTracker<'w, 'a> {
     first_points: [Point; NET_TEMPLATE_POINTS],
     latest_points: [Point; NET_TEMPLATE_POINTS],
     merged: [Point; 2 * NET_TEMPLATE_POINTS],
+}
+
+/// Everything large a [`PvTracker`] works in: the network's activation arena (256 KiB) and the
+/// tracker's buffers (187 KiB). `const`-constructible, so firmware keeps it in a `static`
+/// (zero-initialised `.bss`) and the tracker itself stays a few KiB, built on any stack.
+pub struct PvStorage {
+    arena: NetworkArena,
+    buffers: Buffers,
+}
+
+impl PvStorage {
+    /// Zeroed storage, usable in a `static`.
+    pub const fn new() -> Self {
+        Self {
+            arena: NetworkArena::new(),
+            buffers: Buffers {
+                crop: [ORIGIN; PV_CROP_POINTS],
+                search: Branch::new(),
+                template: Branch::new(),
+                first_points: [ORIGIN; NET_TEMPLATE_POINTS],
+                latest_points: [ORIGIN; NET_TEMPLATE_POINTS],
+                merged: [ORIGIN; 2 * NET_TEMPLATE_POINTS],
+            },
+        }
+    }
+}
+
+impl Default for PvStorage {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The network tracker. Its buffers and the activations live in a borrowed [`PvStorage`]
+/// (443 KiB: keep it in a `static` on firmware, in a `Box` on Linux); the tracker itself is the
+/// network's layer views and a little state.
+pub struct PvTracker<'w, 'a> {
+    network: Network<'w>,
+    arena: &'a mut NetworkArena,
+    buf: &'a mut Buffers,
+    config: PvTrackerConfig,
+    anti_shake: AntiShake,
+    state: Option<Tracked>,
+    /// The first box (LiDAR frame of the first scan) and its calibration, for the template view.
+    first: Box3,
+    first_calib: Option<Calib>,
     first_valid: bool,
     latest_valid: bool,
 }
 
 impl<'w, 'a> PvTracker<'w, 'a> {
-    /// A tracker over a loaded network; call [`SingleTracker::init`] before `update`.
-    pub fn new(network: Network<'w>, arena: &'a mut NetworkArena, config: PvTrackerConfig) -> Self {
+    /// A tracker over a loaded network, working in `storage`; call [`SingleTracker::init`]
+    /// before `update`.
+    pub fn new(network: Network<'w>, storage: &'a mut PvStorage, config: PvTrackerConfig) -> Self {
+        let PvStorage { arena, buffers } = storage;
         Self {
             network,
             arena,
+            buf: buffers,
             config,
             anti_shake: AntiShake::new(config.anti_shake),
             state: None,
             first: Box3::new([0.0; 3], 1.0, 1.0, 1.0, 0.0),
             first_calib: None,
-            crop: [ORIGIN; PV_CROP_POINTS],
-            search: Branch::new(),
-            template: Branch::new(),
-            first_points: [ORIGIN; NET_TEMPLATE_POINTS],
-            latest_points: [ORIGIN; NET_TEMPLATE_POINTS],
-            merged: [ORIGIN; 2 * NET_TEMPLATE_POINTS],
             first_valid: false,
             latest_valid: false,
         }
@@ -202,7 +239,7 @@ impl<'w, 'a> PvTracker<'w, 'a> {
             // Even pick: rank r is kept when ⌊r·cap/total⌋ steps (always, when all fit).
             let keep = total <= cap || (rank * cap / total) != ((rank + 1) * cap / total);
             if keep && written < cap {
-                self.crop[written] = q;
+                self.buf.crop[written] = q;
                 written += 1;
             }
         }
@@ -213,11 +250,11 @@ impl<'w, 'a> PvTracker<'w, 'a> {
     fn refresh_template(&mut self) {
         let mut n = 0;
         for (valid, part) in [
-            (self.first_valid, &self.first_points),
-            (self.latest_valid, &self.latest_points),
+            (self.first_valid, &self.buf.first_points),
+            (self.latest_valid, &self.buf.latest_points),
         ] {
             if valid {
-                self.merged[n..n + NET_TEMPLATE_POINTS].copy_from_slice(part);
+                self.buf.merged[n..n + NET_TEMPLATE_POINTS].copy_from_slice(part);
                 n += NET_TEMPLATE_POINTS;
             }
         }
@@ -226,8 +263,8 @@ impl<'w, 'a> PvTracker<'w, 'a> {
             pvtrack_geometry::config::TEMPLATE_OFFSET,
         );
         let view = self.template_view(&template_box);
-        self.template.fill(
-            &self.merged[..n],
+        self.buf.template.fill(
+            &self.buf.merged[..n],
             &view,
             &template_box.in_frame_of(&self.first),
             TEMPLATE_GRID,
@@ -239,7 +276,7 @@ impl<'w, 'a> PvTracker<'w, 'a> {
         let local_box = template_box.in_frame_of(&self.first);
         let camera = self
             .first_calib
-            .filter(|_| self.template.has_image)
+            .filter(|_| self.buf.template.has_image)
             .and_then(|calib| View::camera(&calib, &local_box, &self.first.pose()));
         camera.unwrap_or_else(|| {
             let sensor = self.first.to_local(&ORIGIN);
@@ -249,13 +286,13 @@ impl<'w, 'a> PvTracker<'w, 'a> {
 
     /// Crops the template points of `b` (LiDAR frame) into `out`; false when there are none.
     fn template_crop(&mut self, points: &[Point], b: &Box3, latest: bool) -> bool {
-        let written = crop_template(points, b, &mut self.crop).written;
+        let written = crop_template(points, b, &mut self.buf.crop).written;
         let out = if latest {
-            &mut self.latest_points
+            &mut self.buf.latest_points
         } else {
-            &mut self.first_points
+            &mut self.buf.first_points
         };
-        resample(&self.crop[..written], out).is_ok()
+        resample(&self.buf.crop[..written], out).is_ok()
     }
 }
 
@@ -273,7 +310,7 @@ impl SingleTracker for PvTracker<'_, '_> {
             pvtrack_geometry::config::TEMPLATE_SCALE,
             pvtrack_geometry::config::TEMPLATE_OFFSET,
         );
-        self.template.has_image = false;
+        self.buf.template.has_image = false;
         if let (true, Some(image), Some(calib)) =
             (self.config.ablation.image, frame.image, frame.calib)
         {
@@ -281,8 +318,13 @@ impl SingleTracker for PvTracker<'_, '_> {
             if let Some(rect) =
                 View::camera(calib, &local_box, &target.pose()).and_then(|v| v.rect())
             {
-                crop_image(&image, &rect, TEMPLATE_IMAGE_SIDE, &mut self.template.image);
-                self.template.has_image = true;
+                crop_image(
+                    &image,
+                    &rect,
+                    TEMPLATE_IMAGE_SIDE,
+                    &mut self.buf.template.image,
+                );
+                self.buf.template.has_image = true;
             }
         }
         self.refresh_template();

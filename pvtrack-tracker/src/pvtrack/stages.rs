@@ -138,19 +138,19 @@ impl PvTracker<'_, '_> {
         let view = match camera {
             Some((view, image)) => {
                 if let Some(rect) = view.rect() {
-                    crop_image(&image, &rect, SEARCH_IMAGE_SIDE, &mut self.search.image);
+                    crop_image(&image, &rect, SEARCH_IMAGE_SIDE, &mut self.buf.search.image);
                 }
-                self.search.has_image = true;
+                self.buf.search.has_image = true;
                 view
             }
             None => {
-                self.search.has_image = false;
+                self.buf.search.has_image = false;
                 let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&sensor_to_local);
                 View::virtual_view(&view_box, &sensor)
             }
         };
-        let crop = &self.crop[..cropped];
-        self.search.fill(crop, &view, &view_box, SEARCH_GRID);
+        let crop = &self.buf.crop[..cropped];
+        self.buf.search.fill(crop, &view, &view_box, SEARCH_GRID);
         Prepared {
             tracked: t,
             region,
@@ -161,7 +161,7 @@ impl PvTracker<'_, '_> {
 
     /// The network's inputs as the last [`Self::prepare`] left them: (search, template).
     pub fn inputs(&self) -> (BranchInput<'_>, BranchInput<'_>) {
-        (self.search.input(), self.template.input())
+        (self.buf.search.input(), self.buf.template.input())
     }
 
     /// Makes `b` (scan frame of `points`) the template's latest box, as a found target does.
@@ -183,8 +183,8 @@ impl PvTracker<'_, '_> {
         let stages = self.stages();
         self.network
             .forward(
-                &self.search.input(),
-                &self.template.input(),
+                &self.buf.search.input(),
+                &self.buf.template.input(),
                 stages,
                 self.arena,
             )
@@ -227,10 +227,9 @@ impl PvTracker<'_, '_> {
                 .total_cmp(&proposals[a].score)
                 .then(a.cmp(&b))
         });
-        let best = order
-            .iter()
-            .map(|&i| proposals[i])
-            .find(|p| !ablation.priors || person_sized(&self.crop[..cropped], &p.center, p.yaw));
+        let best = order.iter().map(|&i| proposals[i]).find(|p| {
+            !ablation.priors || person_sized(&self.buf.crop[..cropped], &p.center, p.yaw)
+        });
         let response = best.map_or(0.0, |p| p.score);
         let accepted = match best {
             Some(_) if ablation.anti_shake => self.anti_shake.accepts(response),
@@ -239,7 +238,7 @@ impl PvTracker<'_, '_> {
         };
 
         let found = best.filter(|_| accepted).and_then(|p| {
-            let z = match ground_under(&self.crop[..cropped], &p.center) {
+            let z = match ground_under(&self.buf.crop[..cropped], &p.center) {
                 Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
                 _ => p.center[2],
             };

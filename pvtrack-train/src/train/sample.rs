@@ -12,9 +12,9 @@
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 use pvtrack_nn::Weights;
 use pvtrack_tracker::network::{
-    container_len, random_init, write_container, BranchInput, Network, NetworkArena, Stages,
+    container_len, random_init, write_container, BranchInput, Network, Stages,
 };
-use pvtrack_tracker::pvtrack::{PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, SingleTracker};
 
 use super::data::{TrackFrame, Tracklet};
@@ -181,10 +181,10 @@ pub fn with_sample_maker<R>(
     let aligned = AlignedBytes::new(&bytes[..len]);
     let weights = Weights::open(aligned.as_bytes()).map_err(TrainError::network)?;
     let network = Network::load(&weights).map_err(TrainError::network)?;
-    let mut arena = Box::new(NetworkArena::new());
+    let mut storage = Box::new(PvStorage::new());
     let tracker = Box::new(PvTracker::new(
         network,
-        &mut arena,
+        &mut storage,
         PvTrackerConfig::DEFAULT,
     ));
     Ok(f(&mut SampleMaker { tracker }))
