@@ -124,3 +124,6 @@ pub const GROUND_RADIUS: f32 = 0.6;
 /// Fastest a person is carried while the tracker compensates a missing target (a brisk run),
 /// metres per second.
 pub const MAX_PERSON_SPEED: f32 = 3.0;
+/// Below this speed a person's heading is not taken from their motion (standing, shuffling),
+/// metres per second.
+pub const MIN_WALKING_SPEED: f32 = 0.4;

@@ -357,3 +357,50 @@ fn anti_shake_grows_the_region_to_refind_the_person() {
     let without = setup.with(config, reappear_aside);
     assert!(!without.contains(&TrackState::Tracking), "{without:?}");
 }
+
+/// The heading follows the walking direction by `walk_gain` (here 1: all the way), from the
+/// mean step of the confident boxes so far; with gain 0 (and `yaw_gain` 0) it never moves.
+#[test]
+fn heading_turns_toward_the_walking_direction() {
+    let setup = Setup::new(26);
+    let still = PvTrackerConfig {
+        walk_gain: 0.0,
+        ..PvTrackerConfig::DEFAULT
+    };
+    let outputs = setup.with(still, |t| walk(t, true, 8));
+    assert!(outputs.iter().all(|o| o.bbox.yaw == 0.0), "{outputs:?}");
+
+    let follow = PvTrackerConfig {
+        walk_gain: 1.0,
+        ..PvTrackerConfig::DEFAULT
+    };
+    let outputs = setup.with(follow, |t| walk(t, true, 8));
+    // The history starts at the first update (init resets it).
+    let mut found = Vec::new();
+    let mut checked = 0;
+    for out in &outputs {
+        if out.state != TrackState::Tracking {
+            continue;
+        }
+        found.push(out.bbox.center_vec());
+        let history = &found[found.len().saturating_sub(10)..];
+        if history.len() < 2 {
+            continue;
+        }
+        let step = (history[history.len() - 1] - history[0]) / (history.len() - 1) as f32;
+        if (step.x * step.x + step.y * step.y).sqrt() > 0.4 * 0.1 {
+            let walking = step.y.atan2(step.x);
+            let error = pvtrack_geometry::wrap_angle(out.bbox.yaw - walking).abs();
+            assert!(
+                error < 1e-4,
+                "heading {} vs walking {walking}",
+                out.bbox.yaw
+            );
+            checked += 1;
+        }
+    }
+    assert!(
+        checked > 0,
+        "no scan walked fast enough to check: {outputs:?}"
+    );
+}

@@ -63,6 +63,10 @@ pub struct PvTrackerConfig {
     /// accumulates: with the shipped model on KITTI-resim scene 17, gain 1 scores Success
     /// 25.3 and gain 0 scores 43.3, hence the default 0.
     pub yaw_gain: f32,
+    /// How far a found target's heading turns toward its walking direction each scan (0:
+    /// never), once it walks faster than [`MIN_WALKING_SPEED`] (the mean step over the
+    /// anti-shake history).
+    pub walk_gain: f32,
 }
 
 impl PvTrackerConfig {
@@ -71,6 +75,7 @@ impl PvTrackerConfig {
         anti_shake: AntiShakeConfig::DEFAULT,
         ablation: Ablation::NONE,
         yaw_gain: 0.0,
+        walk_gain: 0.1,
     };
 }
 

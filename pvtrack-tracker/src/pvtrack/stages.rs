@@ -19,6 +19,8 @@ use crate::{Frame, Odometry, TrackOutput, TrackState};
 #[derive(Clone, Copy, Debug)]
 pub struct Prepared {
     tracked: Tracked,
+    /// Seconds since the previous scan.
+    dt: f32,
     region: Box3,
     local_to_sensor: Isometry,
     cropped: usize,
@@ -68,7 +70,10 @@ impl PvTracker<'_, '_> {
             };
             t.bbox = Box3 { center, ..t.bbox };
         }
-        Some(self.prepare_search(frame, t, &level, compensating))
+        Some(Prepared {
+            dt,
+            ..self.prepare_search(frame, t, &level, compensating)
+        })
     }
 
     /// Stage 1 around an explicit previous box `reference` (scan frame, already where the
@@ -153,6 +158,7 @@ impl PvTracker<'_, '_> {
         self.buf.search.fill(crop, &view, &view_box, SEARCH_GRID);
         Prepared {
             tracked: t,
+            dt: DEFAULT_SCAN_PERIOD,
             region,
             local_to_sensor,
             cropped,
@@ -201,6 +207,7 @@ impl PvTracker<'_, '_> {
     ) -> TrackOutput {
         let Prepared {
             tracked: mut t,
+            dt,
             region,
             local_to_sensor,
             cropped,
@@ -252,9 +259,16 @@ impl PvTracker<'_, '_> {
             moved.validate().is_ok().then_some(moved)
         });
         let output = match found {
-            Some(moved) => {
-                t.bbox = moved;
+            Some(mut moved) => {
                 self.anti_shake.record_found(moved.center_vec(), response);
+                // A walking person faces where they walk: turn the heading part of the way.
+                let step = self.anti_shake.step(f32::INFINITY);
+                if self.config.walk_gain > 0.0 && step.norm() > MIN_WALKING_SPEED * dt {
+                    let walking = libm::atan2f(step.y, step.x);
+                    let turn = self.config.walk_gain * wrap_angle(walking - moved.yaw);
+                    moved.yaw = wrap_angle(moved.yaw + turn);
+                }
+                t.bbox = moved;
                 self.set_latest_template(frame.points, &t.bbox);
                 TrackOutput {
                     bbox: t.bbox,
