@@ -75,6 +75,7 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         model: Some(model.clone()),
         ablate: Vec::new(),
         yaw_gain: None,
+        walk_gain: None,
         json: false,
         plot: true,
         out: args.out.clone(),

@@ -44,6 +44,7 @@ fn args(data: &Path) -> EvalArgs {
         model: None,
         ablate: Vec::new(),
         yaw_gain: None,
+        walk_gain: None,
         json: false,
         plot: false,
         out: data.join("eval"),

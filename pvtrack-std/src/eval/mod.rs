@@ -94,6 +94,10 @@ pub struct EvalArgs {
     /// Override the tracker's heading gain (`PvTrackerConfig::yaw_gain`), for `--tracker pvtrack`.
     #[arg(long)]
     pub yaw_gain: Option<f32>,
+    /// Override how far the heading turns toward the walking direction
+    /// (`PvTrackerConfig::walk_gain`), for `--tracker pvtrack`.
+    #[arg(long)]
+    pub walk_gain: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -146,6 +150,9 @@ fn run_tracklet_with(
             let mut config = ablated(&args.ablate);
             if let Some(gain) = args.yaw_gain {
                 config.yaw_gain = gain;
+            }
+            if let Some(gain) = args.walk_gain {
+                config.walk_gain = gain;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             Ok(run_tracklet(
