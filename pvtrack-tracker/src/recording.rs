@@ -13,6 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::Odometry;
 
+pub mod camera;
+
 /// First bytes of every recording.
 pub const MAGIC: [u8; 4] = *b"PVRC";
 /// Format version this code reads and writes.
@@ -39,6 +41,8 @@ pub enum RecordingError {
         /// Index of the frame.
         frame: u32,
     },
+    /// A camera file's image bytes are not frames × width × height × 3.
+    ImageBytes,
 }
 
 impl fmt::Display for RecordingError {
@@ -57,6 +61,9 @@ impl fmt::Display for RecordingError {
                 f,
                 "recording frame {frame}: point bytes not a multiple of {POINT_BYTES}"
             ),
+            Self::ImageBytes => {
+                f.write_str("camera file: image bytes do not match frames × width × height × 3")
+            }
         }
     }
 }

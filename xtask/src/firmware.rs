@@ -9,9 +9,9 @@ use std::time::{Duration, Instant};
 
 use pvtrack_tracker::{TrackOutput, TrackState};
 
-use crate::camera::Camera;
 use crate::host::{run_host, Row, TrackerKind};
 use crate::{cargo, cross_target_dir, root, run, NO_STD_TARGET};
+use pvtrack_tracker::recording::camera::CameraFrames;
 
 /// The shipped model, relative to the workspace root.
 pub const DEFAULT_MODEL: &str = "models/pvtrack.pvw";
@@ -85,7 +85,7 @@ pub fn firmware(options: Options) -> Result<(), String> {
     let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
     let bytes = read(&recording)?;
     let camera_bytes = read(&camera)?;
-    let cam = Camera::parse(&camera_bytes)?;
+    let cam = CameraFrames::parse(&camera_bytes).map_err(|e| e.to_string())?;
     let host = run_host(&bytes, &cam, &kind)?;
     let elf = build(&recording, &camera, &kind)?;
     let output = run_qemu(&elf)?;

@@ -9,11 +9,11 @@ use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
 use pvtrack_tracker::link::{encode_wire, WIRE_CAPACITY};
 use pvtrack_tracker::network::{ModelConfig, Network};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::recording::camera::CameraFrames;
 use pvtrack_tracker::recording::Recording;
 use pvtrack_tracker::reporter::TargetReporter;
-use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackOutput, TrackState};
+use pvtrack_tracker::{Frame, SingleTracker, TrackOutput, TrackState};
 
-use crate::camera::Camera;
 use crate::scene::{Selection, BASELINE, PVTRACK};
 
 /// Which tracker runs, on both sides.
@@ -73,7 +73,11 @@ impl AlignedModel {
 }
 
 /// Runs `recording` with `camera` through `kind` on the host.
-pub fn run_host(recording: &[u8], camera: &Camera, kind: &TrackerKind) -> Result<Vec<Row>, String> {
+pub fn run_host(
+    recording: &[u8],
+    camera: &CameraFrames<'_>,
+    kind: &TrackerKind,
+) -> Result<Vec<Row>, String> {
     match kind {
         TrackerKind::Baseline => {
             let mut tracker = Box::new(BaselineTracker::new(BaselineConfig::DEFAULT));
@@ -100,7 +104,7 @@ pub fn run_host(recording: &[u8], camera: &Camera, kind: &TrackerKind) -> Result
 /// baseline reads none); `max_points` is the firmware's scan buffer.
 fn replay(
     bytes: &[u8],
-    camera: Option<&Camera>,
+    camera: Option<&CameraFrames<'_>>,
     max_points: usize,
     tracker: &mut dyn SingleTracker,
 ) -> Result<Vec<Row>, String> {
@@ -118,12 +122,7 @@ fn replay(
             ));
         }
         let n = frame.points_into(&mut points);
-        let image = match camera.and_then(|c| Some((c, c.image(i)?))) {
-            Some((c, rgb)) => {
-                Some(ImageView::new(c.width, c.height, rgb).map_err(|e| e.to_string())?)
-            }
-            None => None,
-        };
+        let image = camera.and_then(|c| c.image(i));
         let input = Frame {
             points: &points[..n],
             image,

@@ -22,11 +22,11 @@ use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hprint, hprintln};
 use pvtrack_geometry::{Box3, Point};
 use pvtrack_tracker::link::{encode_wire, WIRE_CAPACITY};
+use pvtrack_tracker::recording::camera::CameraFrames;
 use pvtrack_tracker::recording::Recording;
 use pvtrack_tracker::reporter::TargetReporter;
 use pvtrack_tracker::{Frame, Odometry, TrackError, TrackOutput, TrackState};
 
-mod camera;
 #[cfg(feature = "pvtrack")]
 mod network;
 
@@ -169,7 +169,7 @@ fn peak_stack() -> usize {
 /// Every recorded frame through `tracker`: prints the box, the cost and the link frame.
 fn replay(tracker: &mut impl Tracker, points: &mut [Point]) {
     let recording = Recording::parse(RECORDING).unwrap_or_else(|e| fail(e));
-    let camera = camera::Camera::parse(CAMERA).unwrap_or_else(|e| fail(e));
+    let camera = CameraFrames::parse(CAMERA).unwrap_or_else(|e| fail(e));
     let init = recording.header().init_box();
     let mut reporter = TargetReporter::new();
     for (i, frame) in recording.enumerate() {

@@ -35,10 +35,12 @@ pub fn load() -> Result<&'static mut PvTracker<'static, 'static>, NetworkError> 
     // 30 KiB of stack, more than the ~27 KiB the RAM budget leaves. So the loading runs on a
     // stack borrowed from the scan buffer, which holds nothing yet (the first scan is decoded
     // into it after this returns).
-    let top = (addr_of_mut!(crate::POINTS) as usize + core::mem::size_of_val(unsafe {
-        // SAFETY: only the size is read, no reference outlives this expression.
-        &*addr_of_mut!(crate::POINTS)
-    })) & !7;
+    let top = (addr_of_mut!(crate::POINTS) as usize
+        + core::mem::size_of_val(unsafe {
+            // SAFETY: only the size is read, no reference outlives this expression.
+            &*addr_of_mut!(crate::POINTS)
+        }))
+        & !7;
     let mut result = Err(NetworkError::UnknownLayer);
     // SAFETY: `top` is the 8-aligned end of the scan buffer, unused so far and not borrowed by
     // anything while `construct` runs on it; `construct` returns normally (panics abort).
