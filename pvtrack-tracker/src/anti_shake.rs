@@ -22,6 +22,7 @@
 //!   all three (48.9 with no compensation at all; on KITTI-resim scene 17 compensation is worth
 //!   +7.7).
 
+use heapless::HistoryBuf;
 use pvtrack_geometry::{Box3, Isometry, Vec3};
 
 /// Scans of history kept (the paper's 10).
@@ -68,12 +69,10 @@ impl Default for AntiShakeConfig {
 #[derive(Clone, Debug)]
 pub struct AntiShake {
     config: AntiShakeConfig,
-    centers: [Vec3; HISTORY],
-    len: usize,
-    head: usize,
-    responses: [f32; HISTORY],
-    responses_len: usize,
-    responses_head: usize,
+    /// Confident centres, current scan frame.
+    centers: HistoryBuf<Vec3, HISTORY>,
+    /// Every scan's best response (0 for none), found or missed.
+    responses: HistoryBuf<f32, HISTORY>,
     missing: u32,
 }
 
@@ -82,12 +81,8 @@ impl AntiShake {
     pub const fn new(config: AntiShakeConfig) -> Self {
         Self {
             config,
-            centers: [Vec3::new(0.0, 0.0, 0.0); HISTORY],
-            len: 0,
-            head: 0,
-            responses: [0.0; HISTORY],
-            responses_len: 0,
-            responses_head: 0,
+            centers: HistoryBuf::new(),
+            responses: HistoryBuf::new(),
             missing: 0,
         }
     }
@@ -113,19 +108,16 @@ impl AntiShake {
         if !response.is_finite() || response <= 0.0 {
             return false;
         }
-        if self.responses_len == 0 {
+        if self.responses.is_empty() {
             return true;
         }
-        let n = self.responses_len;
-        let mean = self.responses[..n].iter().sum::<f32>() / n as f32;
+        let mean = self.responses.iter().sum::<f32>() / self.responses.len() as f32;
         response >= self.config.omega * mean
     }
 
     /// Records a confident scan: the target's centre and response.
     pub fn record_found(&mut self, center: Vec3, response: f32) {
-        self.centers[self.head] = center;
-        self.head = (self.head + 1) % HISTORY;
-        self.len = (self.len + 1).min(HISTORY);
+        self.centers.write(center);
         self.record_response(response);
         self.missing = 0;
     }
@@ -143,26 +135,24 @@ impl AntiShake {
         } else {
             0.0
         };
-        self.responses[self.responses_head] = finite;
-        self.responses_head = (self.responses_head + 1) % HISTORY;
-        self.responses_len = (self.responses_len + 1).min(HISTORY);
+        self.responses.write(finite);
     }
 
     /// Moves the stored centres into the current scan's frame (ego-motion).
     pub fn transform(&mut self, t: &Isometry) {
-        for c in &mut self.centers[..self.len] {
-            *c = t.transform_point(&(*c).into()).coords;
+        // The ring has no mutable view: write the moved centres back in age order.
+        let before = self.centers.clone();
+        self.centers.clear();
+        for c in before.oldest_ordered() {
+            self.centers.write(t.transform_point(&(*c).into()).coords);
         }
     }
 
     /// The speed term S: the path length over the history, floored.
     pub fn speed(&self) -> f32 {
         let mut path = 0.0;
-        // Walk the ring from oldest to newest.
-        let start = (self.head + HISTORY - self.len) % HISTORY;
-        for k in 1..self.len {
-            let a = self.centers[(start + k - 1) % HISTORY];
-            let b = self.centers[(start + k) % HISTORY];
+        let ordered = self.centers.oldest_ordered();
+        for (a, b) in ordered.clone().zip(ordered.skip(1)) {
             path += (b - a).norm();
         }
         path.max(self.config.min_speed)
@@ -170,7 +160,7 @@ impl AntiShake {
 
     /// The last confident centre (current frame), if any.
     pub fn last_seen(&self) -> Option<Vec3> {
-        (self.len > 0).then(|| self.centers[(self.head + HISTORY - 1) % HISTORY])
+        self.centers.recent().copied()
     }
 
     /// Where a missing person is carried this scan: the mean ground step per confident scan
@@ -178,12 +168,13 @@ impl AntiShake {
     /// [`CARRY_DAMPING`] for every scan missed before this one (so the whole carry stays
     /// within a few steps of the last sighting: nobody is seen walking straight forever).
     pub fn step(&self, max_step: f32) -> Vec3 {
-        if self.len < 2 {
+        let (Some(newest), Some(oldest)) = (self.centers.recent(), self.centers.oldest()) else {
+            return Vec3::zeros();
+        };
+        if self.centers.len() < 2 {
             return Vec3::zeros();
         }
-        let newest = self.centers[(self.head + HISTORY - 1) % HISTORY];
-        let oldest = self.centers[(self.head + HISTORY - self.len) % HISTORY];
-        let mut step = (newest - oldest) / (self.len - 1) as f32;
+        let mut step = (newest - oldest) / (self.centers.len() - 1) as f32;
         step.z = 0.0;
         let norm = step.norm();
         if !norm.is_finite() {

@@ -70,10 +70,7 @@ impl PvTracker<'_, '_> {
             };
             t.bbox = Box3 { center, ..t.bbox };
         }
-        Some(Prepared {
-            dt,
-            ..self.prepare_search(frame, t, &level, compensating)
-        })
+        Some(self.prepare_search(frame, t, dt, &level, compensating))
     }
 
     /// Stage 1 around an explicit previous box `reference` (scan frame, already where the
@@ -91,15 +88,16 @@ impl PvTracker<'_, '_> {
             last_time_us: frame.timestamp_us,
         };
         let level = attitude.map_or_else(Isometry::identity, Odometry::gravity_alignment);
-        self.prepare_search(frame, tracked, &level, false)
+        self.prepare_search(frame, tracked, DEFAULT_SCAN_PERIOD, &level, false)
     }
 
     /// The search region around `t.bbox` (after levelling by `level`), its crop, cells and
-    /// camera crop.
+    /// camera crop; `dt` is the time since the previous scan.
     fn prepare_search(
         &mut self,
         frame: &Frame<'_>,
         t: Tracked,
+        dt: f32,
         level: &Isometry,
         compensating: bool,
     ) -> Prepared {
@@ -158,7 +156,7 @@ impl PvTracker<'_, '_> {
         self.buf.search.fill(crop, &view, &view_box, SEARCH_GRID);
         Prepared {
             tracked: t,
-            dt: DEFAULT_SCAN_PERIOD,
+            dt,
             region,
             local_to_sensor,
             cropped,
