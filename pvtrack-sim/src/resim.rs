@@ -157,7 +157,7 @@ impl KittiResim {
     /// Frame `k`'s scene in its LiDAR frame (empty of objects past the end).
     pub fn frame_scene(&self, k: usize) -> FrameScene {
         let pose = self.poses.get(k).copied().unwrap_or_default();
-        let (z0, gx, gy) = self.ground.local_plane(&pose);
+        let (z0, gx, gy) = self.ground_plane(k);
         let ground = Ground {
             z0,
             gx,
@@ -191,6 +191,45 @@ impl KittiResim {
             scene.push_group(Owner::World, &local);
         }
         scene
+    }
+
+    /// Frame `k`'s ground plane in its LiDAR frame, `(z0, gx, gy)`: a weighted
+    /// least-squares fit through the bottoms of the frame's labelled objects and
+    /// the road under the car, pulled towards the world's ground field where
+    /// labels are few. Fitting the frame's own labels (not only the field, which
+    /// averages over 12 m and lags where the road bends) keeps people standing on
+    /// the ground instead of floating over it or sinking into it.
+    fn ground_plane(&self, k: usize) -> (f32, f32, f32) {
+        let pose = self.poses.get(k).copied().unwrap_or_default();
+        let prior = self.ground.local_plane(&pose);
+        let mut fit = PlaneFit::default();
+        const R: f32 = 15.0;
+        for (x, y) in [(0.0, 0.0), (R, 0.0), (-R, 0.0), (0.0, R), (0.0, -R)] {
+            fit.add(x, y, prior.0 + prior.1 * x + prior.2 * y, PRIOR_WEIGHT);
+        }
+        fit.add(0.0, 0.0, -KITTI_MOUNT_HEIGHT, ROAD_WEIGHT);
+        for o in self.objects(k) {
+            let c = o.bbox.center_vec();
+            if c.xy().norm() <= GROUND_FIT_RANGE {
+                fit.add(c.x, c.y, c.z - 0.5 * o.bbox.h, LABEL_WEIGHT);
+            }
+        }
+        fit.solve(MAX_GROUND_SLOPE).unwrap_or(prior)
+    }
+
+    /// How far each labelled object of frame `k` floats above the simulated
+    /// ground (negative: sunk into it), by track id: the ground plane under the
+    /// box centre minus the box bottom, roughness left out.
+    pub fn ground_gaps(&self, k: usize) -> Vec<(i32, f32)> {
+        let (z0, gx, gy) = self.ground_plane(k);
+        self.objects(k)
+            .iter()
+            .map(|o| {
+                let c = o.bbox.center_vec();
+                let bottom = c.z - 0.5 * o.bbox.h;
+                (o.track_id, bottom - (z0 + gx * c.x + gy * c.y))
+            })
+            .collect()
     }
 
     /// Simulates frame `k`: LiDAR revolution and camera image.
@@ -265,6 +304,68 @@ fn gaits(frames: &[Vec<LabelledObject>], poses: &[Pose2], seed: u64) -> Vec<Vec<
         .collect()
 }
 
+/// Weights of the per-frame ground fit: a labelled object's bottom, the road
+/// under the car, and each of the five points taken from the ground field.
+const LABEL_WEIGHT: f64 = 4.0;
+const ROAD_WEIGHT: f64 = 2.0;
+const PRIOR_WEIGHT: f64 = 0.5;
+/// Labels farther than this (m) do not shape the frame's ground.
+const GROUND_FIT_RANGE: f32 = 60.0;
+/// Steepest ground the simulator draws (8 %, a steep street).
+const MAX_GROUND_SLOPE: f32 = 0.08;
+
+/// Weighted least squares for `z = z0 + gx·x + gy·y` (normal equations in f64).
+#[derive(Default)]
+struct PlaneFit {
+    /// Σw·[1, x, y]ᵀ[1, x, y] (upper triangle used) and Σw·z·[1, x, y].
+    ata: [[f64; 3]; 3],
+    atz: [f64; 3],
+}
+
+impl PlaneFit {
+    fn add(&mut self, x: f32, y: f32, z: f32, w: f64) {
+        let row = [1.0, f64::from(x), f64::from(y)];
+        for i in 0..3 {
+            for j in 0..3 {
+                self.ata[i][j] += w * row[i] * row[j];
+            }
+            self.atz[i] += w * f64::from(z) * row[i];
+        }
+    }
+
+    /// The fitted `(z0, gx, gy)`, slopes clamped to ±`max_slope` (z0 refitted
+    /// when a slope is clamped); `None` if the system is singular.
+    fn solve(&self, max_slope: f32) -> Option<(f32, f32, f32)> {
+        let a = &self.ata;
+        let det3 = |m: &[[f64; 3]; 3]| {
+            m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        };
+        let det = det3(a);
+        if det.abs() < 1e-9 {
+            return None;
+        }
+        // Cramer's rule: replace column i by Aᵀz.
+        let solve_col = |i: usize| {
+            let mut m = *a;
+            for (r, row) in m.iter_mut().enumerate() {
+                row[i] = self.atz[r];
+            }
+            det3(&m) / det
+        };
+        let (z0, gx, gy) = (solve_col(0), solve_col(1), solve_col(2));
+        let limit = f64::from(max_slope);
+        let (cx, cy) = (gx.clamp(-limit, limit), gy.clamp(-limit, limit));
+        if cx == gx && cy == gy {
+            return Some((z0 as f32, gx as f32, gy as f32));
+        }
+        // With the slopes fixed, z0 is the weighted mean of z − gx·x − gy·y.
+        let z0 = (self.atz[0] - cx * a[0][1] - cy * a[0][2]) / a[0][0];
+        Some((z0 as f32, cx as f32, cy as f32))
+    }
+}
+
 /// The ground field (through object bottoms and the road under the car) and
 /// what the world must leave free (objects, sight lines to them, the road).
 fn ground_and_clearance(
@@ -293,4 +394,37 @@ fn ground_and_clearance(
         }
     }
     (GroundField::new(&samples, -KITTI_MOUNT_HEIGHT), clear)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PlaneFit;
+
+    #[test]
+    fn plane_fit_recovers_a_plane_and_clamps_steep_ones() {
+        let plane = |x: f32, y: f32| -1.7 + 0.03 * x - 0.02 * y;
+        let mut fit = PlaneFit::default();
+        for (x, y) in [(0.0, 0.0), (10.0, 2.0), (-5.0, 8.0), (20.0, -12.0)] {
+            fit.add(x, y, plane(x, y), 1.0);
+        }
+        let (z0, gx, gy) = fit.solve(0.08).unwrap();
+        assert!((z0 + 1.7).abs() < 1e-4 && (gx - 0.03).abs() < 1e-5 && (gy + 0.02).abs() < 1e-5);
+
+        // A 20 % slope is drawn at 8 %, through the points' weighted centre.
+        let mut steep = PlaneFit::default();
+        for x in [-10.0, 10.0] {
+            for y in [-10.0, 10.0] {
+                steep.add(x, y, 0.2 * x, 1.0);
+            }
+        }
+        let (z0, gx, gy) = steep.solve(0.08).unwrap();
+        assert!(z0.abs() < 1e-5 && (gx - 0.08).abs() < 1e-6 && gy.abs() < 1e-6);
+
+        // Points on a line cannot fix a plane.
+        let mut line = PlaneFit::default();
+        for x in [0.0, 1.0, 2.0] {
+            line.add(x, 0.0, x, 1.0);
+        }
+        assert!(line.solve(0.08).is_none());
+    }
 }

@@ -1,11 +1,14 @@
 //! Ego-motion derived from real KITTI tracking labels (scenes 0–18): every
 //! frame step is one a car can make, steps change smoothly, and objects that
-//! stand still in the sensor frame while the car stands stay put in the world.
+//! stand still in the sensor frame while the car stands stay put in the world;
+//! and the simulated ground runs under the labelled pedestrians' feet.
+
+use std::collections::HashSet;
 
 use pvtrack_sim::ego::{MAX_ACCEL, MAX_DECEL, MAX_SPEED, MAX_TURN, MAX_TURN_CHANGE};
 use pvtrack_sim::{KittiResim, Pose2};
 use pvtrack_std::data_dir::require;
-use pvtrack_std::kitti::{read_calib, read_label_02, TrackingDir};
+use pvtrack_std::kitti::{read_calib, read_label_02, Category, TrackingDir};
 use pvtrack_std::sim_cli::scene_input;
 
 fn scene(root: &std::path::Path, scene: u32) -> KittiResim {
@@ -85,4 +88,37 @@ fn parked_cars_stay_put_in_the_world_while_a_crowd_walks_by() {
             "parked car {id} wanders {spread:.2} m in the world"
         );
     }
+}
+
+#[test]
+fn pedestrians_stand_on_the_simulated_ground_in_every_scene() {
+    let Some(root) = require("kitti/tracking/training") else {
+        return;
+    };
+    let dir = TrackingDir::new(&root);
+    let mut gaps = Vec::new();
+    for s in 0..=18u32 {
+        let labels = read_label_02(&dir.label_path(s)).unwrap();
+        let pedestrians: HashSet<(u32, i32)> = labels
+            .iter()
+            .filter(|l| l.label.category == Category::Pedestrian)
+            .map(|l| (l.frame, l.track_id))
+            .collect();
+        let sim = scene(&root, s);
+        for k in 0..sim.frame_count() {
+            for (id, gap) in sim.ground_gaps(k) {
+                if pedestrians.contains(&(k as u32, id)) {
+                    gaps.push(gap.abs());
+                }
+            }
+        }
+    }
+    gaps.sort_by(f32::total_cmp);
+    let n = gaps.len();
+    let (median, p90) = (gaps[n / 2], gaps[n * 9 / 10]);
+    println!("{n} pedestrian boxes: |gap| median {median:.3} m, 90th percentile {p90:.3} m");
+    // The ground field alone (12 m smoothing, one plane per frame) left them
+    // floating: median 0.11 m, 90th percentile 0.39 m (0.52 m in scene 17).
+    assert!(n > 5000, "{n}");
+    assert!(median <= 0.06 && p90 <= 0.15, "median {median}, p90 {p90}");
 }
