@@ -243,6 +243,19 @@ pub struct Weights<'a, C> {
 impl<'a, C: Deserialize<'a>> Weights<'a, C> {
     /// Checks the magic, version, lengths, CRC, header and tensor table.
     pub fn open(bytes: &'a [u8]) -> Result<Self, WeightsError> {
+        let mut slot = None;
+        Self::open_into(bytes, &mut slot)?;
+        slot.ok_or(WeightsError::BadHeader)
+    }
+
+    /// [`Self::open`], built in `slot` (left `None` on error): a `static` slot keeps the
+    /// ~12 KiB tensor table off a small stack. The table's rows are decoded one at a time
+    /// straight into the slot, so no copy of it passes through the stack either.
+    pub fn open_into<'s>(
+        bytes: &'a [u8],
+        slot: &'s mut Option<Self>,
+    ) -> Result<&'s Self, WeightsError> {
+        *slot = None;
         let truncated = |needed: usize| WeightsError::Truncated {
             needed,
             found: bytes.len(),
@@ -275,18 +288,39 @@ impl<'a, C: Deserialize<'a>> Weights<'a, C> {
             return Err(WeightsError::BadCrc { stored, computed });
         }
         let header_bytes = &body[PRELUDE_LEN..PRELUDE_LEN + header_len];
-        let (header, rest): (Header<'a, C>, _) =
-            postcard::take_from_bytes(header_bytes).map_err(|_| WeightsError::BadHeader)?;
-        if !rest.is_empty() {
+        // The header is `Header { config, tensors }` in postcard: the config, then the
+        // table as a varint row count followed by the rows.
+        let bad = |_| WeightsError::BadHeader;
+        let (config, rest) = postcard::take_from_bytes::<C>(header_bytes).map_err(bad)?;
+        let (rows, mut rest) = postcard::take_from_bytes::<usize>(rest).map_err(bad)?;
+        if rows > MAX_TENSORS {
             return Err(WeightsError::BadHeader);
         }
         let data = &body[start..];
-        check_table(&header.tensors, data.len())?;
-        Ok(Self {
-            config: header.config,
-            tensors: header.tensors,
+        let weights = slot.insert(Self {
+            config,
+            tensors: heapless::Vec::new(),
             data,
-        })
+        });
+        for _ in 0..rows {
+            let decoded = postcard::take_from_bytes::<TensorEntry<'a>>(rest);
+            let Ok((entry, after)) = decoded else {
+                *slot = None;
+                return Err(WeightsError::BadHeader);
+            };
+            // Cannot overflow: rows ≤ MAX_TENSORS was checked above.
+            let _ = weights.tensors.push(entry);
+            rest = after;
+        }
+        if !rest.is_empty() {
+            *slot = None;
+            return Err(WeightsError::BadHeader);
+        }
+        if let Err(e) = check_table(&weights.tensors, data.len()) {
+            *slot = None;
+            return Err(e);
+        }
+        slot.as_ref().ok_or(WeightsError::BadHeader)
     }
 }
 

@@ -160,6 +160,40 @@ fn bad_header() {
     header.push(0);
     let raw = assemble(&header, &[]).unwrap();
     assert_eq!(open(&raw).unwrap_err(), WeightsError::BadHeader);
+    // A table that claims one row more than a table can hold, and one whose rows run out.
+    let mut config = postcard::to_stdvec(&CONFIG).unwrap();
+    config.extend(postcard::to_stdvec(&(MAX_TENSORS + 1)).unwrap());
+    let raw = assemble(&config, &[]).unwrap();
+    assert_eq!(open(&raw).unwrap_err(), WeightsError::BadHeader);
+    let mut short = postcard::to_stdvec(&CONFIG).unwrap();
+    short.extend(postcard::to_stdvec(&2usize).unwrap());
+    let raw = assemble(&short, &[]).unwrap();
+    assert_eq!(open(&raw).unwrap_err(), WeightsError::BadHeader);
+}
+
+#[test]
+fn open_into_builds_in_the_slot_and_empties_it_on_error() {
+    // Two bad containers: one refused before the slot is written (its CRC), one refused
+    // while its rows are read into the slot (two rows claimed, none there).
+    let bytes = sample();
+    let mut corrupt = bytes.as_bytes().to_vec();
+    corrupt[PRELUDE_LEN + 1] ^= 0x40;
+    let corrupt = AlignedBytes::new(&corrupt);
+    let mut short = postcard::to_stdvec(&CONFIG).unwrap();
+    short.extend(postcard::to_stdvec(&2usize).unwrap());
+    let short = AlignedBytes::new(&assemble(&short, &[]).unwrap());
+
+    let mut slot = None;
+    let weights = Weights::open_into(bytes.as_bytes(), &mut slot).unwrap();
+    weights.check(&expected()).unwrap();
+    assert_eq!(weights.entries().len(), 2);
+    // A bad container leaves nothing behind, whatever the slot held.
+    assert!(Weights::<Config>::open_into(corrupt.as_bytes(), &mut slot).is_err());
+    assert!(slot.is_none());
+    Weights::open_into(bytes.as_bytes(), &mut slot).unwrap();
+    let err = Weights::<Config>::open_into(short.as_bytes(), &mut slot).unwrap_err();
+    assert_eq!(err, WeightsError::BadHeader);
+    assert!(slot.is_none());
 }
 
 #[test]
