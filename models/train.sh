@@ -29,5 +29,5 @@ done
 KITTI=()
 for s in 0 1 2 4 7 9 10 11 12 13 14 15 16; do KITTI+=(--data kitti-$s); done
 $P train "${KITTI[@]}" "${ROBOT[@]}" --val kitti-val --val-scenes 17 \
-  --epochs 7 --decay-every 3 --batch 32 --seed 1 \
+  --epochs 12 --decay-every 5 --lr 5e-4 --batch 32 --seed 1 \
   --out "$REPO/models/pvtrack.pvw" --checkpoint "$WORK/pvtrack.ckpt" "${@:2}"
