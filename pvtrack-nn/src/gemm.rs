@@ -9,7 +9,9 @@
 //! result, so no branch depends on the data.
 //!
 //! On x86-64 with AVX (detected at run time, once) the tile is 8 rows × one 8-float register,
-//! eight accumulators; without it, 4 rows × two SSE registers. Both multiply then add (never a
+//! eight accumulators, and a tile with no ragged edge loads its sums from the output (or bias)
+//! and stores them back with one vector move a row (callgrind: 35.0 → 28.8 M instructions per
+//! network forward); without AVX, 4 rows × two SSE registers. Both multiply then add (never a
 //! fused multiply-add), so every sum is bit-identical on every path and to the Cortex-M7's.
 
 /// Input rows per tile on the SSE and scalar paths.
@@ -102,11 +104,84 @@ unsafe fn linear_avx(
     output: &mut [f32],
     out_f: usize,
 ) {
-    linear_with::<AVX_TILE_ROWS>(weight, bias, input, in_f, output, out_f, |acc, x, p, d| {
+    let kernel = |acc: &mut Tile<AVX_TILE_ROWS>, x: [&[f32]; AVX_TILE_ROWS], p: &[f32], d| {
         // SAFETY: AVX is present (this function's contract); `linear_with` passes a panel of
         // `d` packed rows and input rows of `d` values.
         unsafe { tile_kernel_avx(acc, x, p, d) }
-    });
+    };
+    let full = |spot: FullTile<'_>, output: &mut [f32]| {
+        // SAFETY: AVX is present (this function's contract); `linear_with` hands over only
+        // tiles whose 8 rows and 8 columns all lie inside `input`, `output` and `bias`.
+        unsafe { full_tile_avx(spot, output) }
+    };
+    let kernels = (kernel, Some(full));
+    linear_with::<AVX_TILE_ROWS>(weight, bias, input, in_f, output, out_f, kernels);
+}
+
+/// A tile whose rows and [`TILE_COLS`] columns are all real: rows `r0..r0 + R` of the input
+/// and output, outputs `o0..o0 + TILE_COLS`, inputs `k0..k0 + depth` (packed in `panel`).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+struct FullTile<'a> {
+    input: &'a [f32],
+    in_f: usize,
+    out_f: usize,
+    bias: Option<&'a [f32]>,
+    panel: &'a [f32],
+    r0: usize,
+    o0: usize,
+    k0: usize,
+    depth: usize,
+}
+
+/// A [`FullTile`] with AVX, its sums started from and stored to `output` directly (a vector
+/// load and store a row, instead of the element-wise copies the ragged tiles need): the same
+/// values in the same order as [`tile_kernel_avx`] on the copied tile, so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX; the tile's rows, columns and inputs lie inside `input`, `output`,
+/// `bias` (when given) and `panel`, as [`FullTile`] says.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn full_tile_avx(spot: FullTile<'_>, output: &mut [f32]) {
+    use core::arch::x86_64::{
+        __m256, _mm256_add_ps, _mm256_broadcast_ss, _mm256_loadu_ps, _mm256_mul_ps,
+        _mm256_setzero_ps, _mm256_storeu_ps,
+    };
+    let FullTile {
+        input,
+        in_f,
+        out_f,
+        bias,
+        panel,
+        r0,
+        o0,
+        k0,
+        depth,
+    } = spot;
+    let out_at = |t: usize| (r0 + t) * out_f + o0;
+    let x_at = |t: usize| (r0 + t) * in_f + k0;
+    // SAFETY: by the caller's promise every row r0 + t < rows, o0 + 8 <= out_f, k0 + depth
+    // <= in_f, `bias` has out_f values and `panel` at least depth · 8: all loads and stores
+    // below are in bounds.
+    unsafe {
+        let mut a: [__m256; AVX_TILE_ROWS] = core::array::from_fn(|t| match (k0, bias) {
+            (0, Some(bias)) => _mm256_loadu_ps(bias.as_ptr().add(o0)),
+            (0, None) => _mm256_setzero_ps(),
+            // A later panel continues the partial sums already stored.
+            _ => _mm256_loadu_ps(output.as_ptr().add(out_at(t))),
+        });
+        let x: [*const f32; AVX_TILE_ROWS] = core::array::from_fn(|t| input.as_ptr().add(x_at(t)));
+        for i in 0..depth {
+            let w = _mm256_loadu_ps(panel.as_ptr().add(i * TILE_COLS));
+            for t in 0..AVX_TILE_ROWS {
+                let xv = _mm256_broadcast_ss(&*x[t].add(i));
+                a[t] = _mm256_add_ps(a[t], _mm256_mul_ps(xv, w));
+            }
+        }
+        for (t, v) in a.iter().enumerate() {
+            _mm256_storeu_ps(output.as_mut_ptr().add(out_at(t)), *v);
+        }
+    }
 }
 
 /// `acc[t][j] += x[t][i]·panel[i][j]` for `i < depth`.
@@ -172,8 +247,19 @@ pub(crate) fn linear_tiled(
         unsafe { linear_avx(weight, bias, input, in_f, output, out_f) };
         return;
     }
-    linear_with::<TILE_ROWS>(weight, bias, input, in_f, output, out_f, tile_kernel);
+    linear_with::<TILE_ROWS>(
+        weight,
+        bias,
+        input,
+        in_f,
+        output,
+        out_f,
+        (tile_kernel, NO_FULL),
+    );
 }
+
+/// No separate full-tile kernel: every tile goes through the copied accumulators.
+const NO_FULL: Option<fn(FullTile<'_>, &mut [f32])> = None;
 
 /// The packing and tiling loops around `kernel`, `R` rows a tile.
 #[inline(always)]
@@ -184,7 +270,11 @@ fn linear_with<const R: usize>(
     in_f: usize,
     output: &mut [f32],
     out_f: usize,
-    mut kernel: impl FnMut(&mut Tile<R>, [&[f32]; R], &[f32], usize),
+    // The tile kernel, and the kernel for tiles with no ragged edge, if there is one.
+    (mut kernel, mut full): (
+        impl FnMut(&mut Tile<R>, [&[f32]; R], &[f32], usize),
+        Option<impl FnMut(FullTile<'_>, &mut [f32])>,
+    ),
 ) {
     let rows = (input.len() / in_f).min(output.len() / out_f);
     if rows == 0 {
@@ -198,6 +288,21 @@ fn linear_with<const R: usize>(
             pack_panel(&mut panel, weight, in_f, o0, cols, k0, depth);
             for r0 in (0..rows).step_by(R) {
                 let live = R.min(rows - r0);
+                if let (Some(full), TILE_COLS, true) = (full.as_mut(), cols, live == R) {
+                    let spot = FullTile {
+                        input,
+                        in_f,
+                        out_f,
+                        bias,
+                        panel: &panel[..depth * TILE_COLS],
+                        r0,
+                        o0,
+                        k0,
+                        depth,
+                    };
+                    full(spot, output);
+                    continue;
+                }
                 // Rows past the end repeat the last row; their sums are never stored.
                 let row = |t: usize| (r0 + t).min(rows - 1);
                 let mut acc: Tile<R> = [[0.0; TILE_COLS]; R];
@@ -295,7 +400,15 @@ mod tests {
                 let mut reference = [0.0f32; 4096];
                 let mut scalar = [0.0f32; 4096];
                 let n = rows * out_f;
-                linear_with::<TILE_ROWS>(w, bias, x, in_f, &mut scalar[..n], out_f, tile_kernel);
+                linear_with::<TILE_ROWS>(
+                    w,
+                    bias,
+                    x,
+                    in_f,
+                    &mut scalar[..n],
+                    out_f,
+                    (tile_kernel, NO_FULL),
+                );
                 linear_tiled(w, bias, x, in_f, &mut reference[..n], out_f);
                 for r in 0..rows {
                     for o in 0..out_f {
