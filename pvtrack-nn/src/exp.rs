@@ -22,7 +22,8 @@ const ROUND: f32 = 12_582_912.0;
 #[inline(always)]
 pub fn exp(x: f32) -> f32 {
     let clamped = x.clamp(LOWEST, HIGHEST);
-    let n = (clamped * core::f32::consts::LOG2_E + ROUND) - ROUND;
+    let shifted = clamped * core::f32::consts::LOG2_E + ROUND;
+    let n = shifted - ROUND;
     let r = (clamped - n * LN2_HIGH) - n * LN2_LOW;
     // e^r = 1 + r + r²/2! + … + r⁷/7!, by Horner.
     let mut p = 1.0 / 5040.0;
@@ -33,8 +34,11 @@ pub fn exp(x: f32) -> f32 {
     p = p * r + 0.5;
     p = p * r + 1.0;
     p = p * r + 1.0;
-    // n ∈ [-126, 127]: a normal power of two.
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // n ∈ [-126, 127]: a normal power of two. `shifted` holds n + 1.5·2²³ exactly, so n is
+    // the difference of its bits from ROUND's: integer arithmetic only (a float-to-int
+    // conversion, which Rust saturates, kept the loops from vectorising).
+    let n_int = shifted.to_bits().wrapping_sub(ROUND.to_bits());
+    let scale = f32::from_bits(n_int.wrapping_add(127) << 23);
     let y = p * scale;
     if x.is_nan() {
         x
