@@ -60,12 +60,18 @@ pub fn knn(
         const CHUNK: usize = 8;
         let rest = &points[next..];
         let mut worst = distances[k - 1];
-        let mut d = [0.0f32; CHUNK];
-        for (c, chunk) in rest.chunks(CHUNK).enumerate() {
-            for (dj, p) in d.iter_mut().zip(chunk) {
-                *dj = p.distance_squared(query);
+        let mut chunks = rest.chunks_exact(CHUNK);
+        for (c, chunk) in chunks.by_ref().enumerate() {
+            // A fixed-size chunk: the distances and the compare unroll without bounds checks.
+            let Ok(chunk) = <&[Point; CHUNK]>::try_from(chunk) else {
+                continue;
+            };
+            let d: [f32; CHUNK] = core::array::from_fn(|j| chunk[j].distance_squared(query));
+            let mut nearer = false;
+            for dj in d {
+                nearer |= dj < worst;
             }
-            if !d[..chunk.len()].iter().any(|&dj| dj < worst) {
+            if !nearer {
                 continue;
             }
             for (j, p) in chunk.iter().enumerate() {
@@ -73,6 +79,14 @@ pub fn knn(
                     insert_sorted(indices, distances, k - 1, d[j], next + c * CHUNK + j);
                     worst = distances[k - 1];
                 }
+            }
+        }
+        let tail = rest.len() - chunks.remainder().len();
+        for (j, p) in chunks.remainder().iter().enumerate() {
+            let dj = p.distance_squared(query);
+            if dj < worst && p.is_finite() {
+                insert_sorted(indices, distances, k - 1, dj, next + tail + j);
+                worst = distances[k - 1];
             }
         }
     }
