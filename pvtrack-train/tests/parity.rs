@@ -287,7 +287,12 @@ fn attention_block_matches_candle() -> Result<()> {
 #[test]
 fn conv3x3_matches_candle() -> Result<()> {
     let mut rng = SplitMix64::new(10);
-    for (h, w, cin, cout, stride) in [(64, 64, 3, 16, 2), (9, 7, 5, 6, 1), (8, 8, 16, 16, 1)] {
+    for (h, w, cin, cout, stride) in [
+        (64, 64, 3, 16, 2),
+        (9, 7, 5, 6, 1),
+        (8, 8, 16, 16, 1),
+        (7, 9, 4, 12, 2),
+    ] {
         let (x, xt) = random_tensor(&mut rng, &[h, w, cin], 1.0);
         let (k, kt) = random_tensor(&mut rng, &[cout, cin, 3, 3], 0.3);
         let (b, bt) = random_tensor(&mut rng, &[cout], 0.3);
