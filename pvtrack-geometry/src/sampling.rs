@@ -17,6 +17,24 @@ pub enum Sampled {
     },
 }
 
+/// The largest of `x` (−∞ for none; `x` holds no NaN), over eight running maxima kept by a
+/// plain select so the loop compiles to vector maxima.
+fn largest(x: &[f32]) -> f32 {
+    const LANES: usize = 8;
+    let mut lanes = [f32::NEG_INFINITY; LANES];
+    let chunks = x.chunks_exact(LANES);
+    let mut max = f32::NEG_INFINITY;
+    for &v in chunks.remainder() {
+        max = if v > max { v } else { max };
+    }
+    for c in chunks {
+        for j in 0..LANES {
+            lanes[j] = if c[j] > lanes[j] { c[j] } else { lanes[j] };
+        }
+    }
+    lanes.iter().fold(max, |m, &v| if v > m { v } else { m })
+}
+
 /// Picks `out.len()` indices of `points` by farthest point sampling: each
 /// pick is the point whose squared distance to its nearest earlier pick is
 /// largest.
@@ -68,18 +86,22 @@ pub fn farthest_point_sample(
     scratch[first] = f32::NEG_INFINITY;
     let mut last = points[first];
     for slot in out.iter_mut().take(picks).skip(1) {
-        let (mut best, mut best_distance) = (0, f32::NEG_INFINITY);
-        for (i, (d, p)) in scratch.iter_mut().zip(points).enumerate() {
-            // NaN (non-finite point) and −∞ (excluded) both fail these tests.
+        // Three passes that each vectorise (one fused pass with its running index did not):
+        // lower the distances, find the largest, find where it first is.
+        for (d, p) in scratch.iter_mut().zip(points) {
+            // NaN (non-finite point) and −∞ (excluded) both fail this test.
             let to_last = p.distance_squared(&last);
-            if to_last < *d {
-                *d = to_last;
-            }
-            if *d > best_distance {
-                best_distance = *d;
-                best = i;
-            }
+            *d = if to_last < *d { to_last } else { *d };
         }
+        let best_distance = largest(scratch);
+        let best = if best_distance > f32::NEG_INFINITY {
+            scratch
+                .iter()
+                .position(|&d| d == best_distance)
+                .unwrap_or(0)
+        } else {
+            0
+        };
         *slot = best;
         scratch[best] = f32::NEG_INFINITY;
         last = points[best];
