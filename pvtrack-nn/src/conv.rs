@@ -94,8 +94,34 @@ impl<'w> Conv3x3<'w> {
         if cout == 0 {
             return Ok(());
         }
-        let x = input.data();
-        for (p, out_px) in out.data_mut().chunks_exact_mut(cout).enumerate() {
+        let maps = Maps { h, w, wo };
+        #[cfg(target_arch = "x86_64")]
+        if crate::gemm::has_avx() {
+            // SAFETY: the CPU supports AVX (just checked).
+            unsafe { self.run_avx(input.data(), maps, out.data_mut()) };
+            return Ok(());
+        }
+        self.run(input.data(), maps, out.data_mut());
+        Ok(())
+    }
+
+    /// [`Self::run`] compiled with AVX: the same multiplies and adds in the same order (no
+    /// fused multiply-add), twice as wide (the stem's 16 outputs are two registers, not four).
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn run_avx(&self, x: &[f32], maps: Maps, out: &mut [f32]) {
+        self.run(x, maps, out);
+    }
+
+    /// The convolution over maps checked by `forward`.
+    #[inline(always)]
+    fn run(&self, x: &[f32], maps: Maps, out: &mut [f32]) {
+        let (cin, cout, s) = (self.in_channels, self.out_channels, self.stride);
+        let Maps { h, w, wo } = maps;
+        for (p, out_px) in out.chunks_exact_mut(cout).enumerate() {
             let (oy, ox) = (p / wo.max(1), p % wo.max(1));
             out_px.copy_from_slice(self.bias);
             for ky in 0..3 {
@@ -114,8 +140,15 @@ impl<'w> Conv3x3<'w> {
                 }
             }
         }
-        Ok(())
     }
+}
+
+/// Input height and width and output width of a checked convolution.
+#[derive(Clone, Copy)]
+struct Maps {
+    h: usize,
+    w: usize,
+    wo: usize,
 }
 
 /// A depthwise 3×3 convolution (one filter per channel), zero padding 1, stride 1 or 2.

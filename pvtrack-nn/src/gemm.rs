@@ -29,7 +29,7 @@ type Tile<const R: usize> = [[f32; TILE_COLS]; R];
 /// Whether this x86-64 CPU and OS run AVX (CPUID's AVX and OSXSAVE bits, and XCR0 saving the
 /// SSE and AVX state), asked once and remembered.
 #[cfg(target_arch = "x86_64")]
-fn has_avx() -> bool {
+pub(crate) fn has_avx() -> bool {
     use core::sync::atomic::{AtomicU8, Ordering};
     const UNKNOWN: u8 = 0;
     const NO: u8 = 1;
