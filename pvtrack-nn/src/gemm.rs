@@ -114,7 +114,7 @@ unsafe fn linear_avx(
         // tiles whose 8 rows and 8 columns all lie inside `input`, `output` and `bias`.
         unsafe { full_tile_avx(spot, output) }
     };
-    let kernels = (kernel, Some(full));
+    let kernels = (kernel, Some(full), pack_panel_avx as PackPanel);
     linear_with::<AVX_TILE_ROWS>(weight, bias, input, in_f, output, out_f, kernels);
 }
 
@@ -254,7 +254,7 @@ pub(crate) fn linear_tiled(
         in_f,
         output,
         out_f,
-        (tile_kernel, NO_FULL),
+        (tile_kernel, NO_FULL, pack_panel as PackPanel),
     );
 }
 
@@ -270,10 +270,12 @@ fn linear_with<const R: usize>(
     in_f: usize,
     output: &mut [f32],
     out_f: usize,
-    // The tile kernel, and the kernel for tiles with no ragged edge, if there is one.
-    (mut kernel, mut full): (
+    // The tile kernel, the kernel for tiles with no ragged edge (if there is one), and the
+    // panel packer.
+    (mut kernel, mut full, pack): (
         impl FnMut(&mut Tile<R>, [&[f32]; R], &[f32], usize),
         Option<impl FnMut(FullTile<'_>, &mut [f32])>,
+        PackPanel,
     ),
 ) {
     let rows = (input.len() / in_f).min(output.len() / out_f);
@@ -285,7 +287,9 @@ fn linear_with<const R: usize>(
         let cols = TILE_COLS.min(out_f - o0);
         for k0 in (0..in_f).step_by(PANEL_DEPTH) {
             let depth = PANEL_DEPTH.min(in_f - k0);
-            pack_panel(&mut panel, weight, in_f, o0, cols, k0, depth);
+            // SAFETY: the packer suits this CPU: `linear_avx`, which runs only where AVX is
+            // present, is the only caller passing the AVX one.
+            unsafe { pack(&mut panel, weight, in_f, o0, cols, k0, depth) };
             for r0 in (0..rows).step_by(R) {
                 let live = R.min(rows - r0);
                 if let (Some(full), TILE_COLS, true) = (full.as_mut(), cols, live == R) {
@@ -366,6 +370,82 @@ fn pack_panel(
     }
 }
 
+/// A panel packer: [`pack_panel`] or, with AVX, [`pack_panel_avx`] (unsafe: it needs AVX).
+type PackPanel =
+    unsafe fn(&mut [f32; TILE_COLS * PANEL_DEPTH], &[f32], usize, usize, usize, usize, usize);
+
+/// [`pack_panel`] for AVX: full tiles are packed eight inputs at a time by an 8×8 register
+/// transpose (eight row loads, 24 shuffles, eight stores) instead of 64 scalar moves; the
+/// packing was 5 % of a network forward. The same panel, bit for bit.
+///
+/// # Safety
+/// The CPU must support AVX; the arguments as [`pack_panel`]'s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn pack_panel_avx(
+    panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
+    weight: &[f32],
+    in_f: usize,
+    o0: usize,
+    cols: usize,
+    k0: usize,
+    depth: usize,
+) {
+    use core::arch::x86_64::{
+        _mm256_loadu_ps, _mm256_permute2f128_ps, _mm256_shuffle_ps, _mm256_storeu_ps,
+        _mm256_unpackhi_ps, _mm256_unpacklo_ps,
+    };
+    if cols != TILE_COLS {
+        pack_panel(panel, weight, in_f, o0, cols, k0, depth);
+        return;
+    }
+    let rows: [&[f32]; TILE_COLS] =
+        core::array::from_fn(|j| &weight[(o0 + j) * in_f + k0..][..depth]);
+    let blocks = depth / 8;
+    for b in 0..blocks {
+        let i = b * 8;
+        // SAFETY: i + 8 <= depth = every row's length, and the panel holds depth · 8 floats,
+        // so rows (i..i+8) and panel rows (i..i+8) are in bounds; AVX is present.
+        unsafe {
+            let r: [_; 8] = core::array::from_fn(|j| _mm256_loadu_ps(rows[j].as_ptr().add(i)));
+            let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+            let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+            let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+            let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+            let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+            let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+            let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+            let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+            let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+            let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+            let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+            let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+            let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+            let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+            let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+            let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+            let columns = [
+                _mm256_permute2f128_ps::<0x20>(u0, u4),
+                _mm256_permute2f128_ps::<0x20>(u1, u5),
+                _mm256_permute2f128_ps::<0x20>(u2, u6),
+                _mm256_permute2f128_ps::<0x20>(u3, u7),
+                _mm256_permute2f128_ps::<0x31>(u0, u4),
+                _mm256_permute2f128_ps::<0x31>(u1, u5),
+                _mm256_permute2f128_ps::<0x31>(u2, u6),
+                _mm256_permute2f128_ps::<0x31>(u3, u7),
+            ];
+            for (c, v) in columns.iter().enumerate() {
+                _mm256_storeu_ps(panel.as_mut_ptr().add((i + c) * TILE_COLS), *v);
+            }
+        }
+    }
+    for i in blocks * 8..depth {
+        for (j, row) in rows.iter().enumerate() {
+            panel[i * TILE_COLS + j] = row[i];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -407,7 +487,7 @@ mod tests {
                     in_f,
                     &mut scalar[..n],
                     out_f,
-                    (tile_kernel, NO_FULL),
+                    (tile_kernel, NO_FULL, pack_panel as PackPanel),
                 );
                 linear_tiled(w, bias, x, in_f, &mut reference[..n], out_f);
                 for r in 0..rows {
