@@ -14,6 +14,13 @@ pub fn relu(x: &mut [f32]) {
 /// GELU in its erf form, `0.5·x·(1 + erf(x/√2))` (torch's default, candle's `gelu_erf`), not
 /// the tanh approximation; `erf` is [`erf`], within 6·10⁻⁷ of the true value.
 pub fn gelu(x: &mut [f32]) {
+    if crate::cpu::with_avx(|| gelu_loop(x)).is_none() {
+        gelu_loop(x);
+    }
+}
+
+#[inline(always)]
+fn gelu_loop(x: &mut [f32]) {
     for v in x.iter_mut() {
         *v = 0.5 * *v * (1.0 + erf(*v * core::f32::consts::FRAC_1_SQRT_2));
     }
@@ -53,6 +60,13 @@ pub fn softmax_rows(x: &mut [f32], width: usize) {
     if width == 0 {
         return;
     }
+    if crate::cpu::with_avx(|| softmax_loop(x, width)).is_none() {
+        softmax_loop(x, width);
+    }
+}
+
+#[inline(always)]
+fn softmax_loop(x: &mut [f32], width: usize) {
     for row in x.chunks_exact_mut(width) {
         let max = row.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
         for v in row.iter_mut() {

@@ -95,25 +95,12 @@ impl<'w> Conv3x3<'w> {
             return Ok(());
         }
         let maps = Maps { h, w, wo };
-        #[cfg(target_arch = "x86_64")]
-        if crate::gemm::has_avx() {
-            // SAFETY: the CPU supports AVX (just checked).
-            unsafe { self.run_avx(input.data(), maps, out.data_mut()) };
-            return Ok(());
+        let (x, out) = (input.data(), out.data_mut());
+        // With AVX where the CPU has it (the stem's 16 outputs are two registers, not four).
+        if crate::cpu::with_avx(|| self.run(x, maps, out)).is_none() {
+            self.run(x, maps, out);
         }
-        self.run(input.data(), maps, out.data_mut());
         Ok(())
-    }
-
-    /// [`Self::run`] compiled with AVX: the same multiplies and adds in the same order (no
-    /// fused multiply-add), twice as wide (the stem's 16 outputs are two registers, not four).
-    ///
-    /// # Safety
-    /// The CPU must support AVX.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn run_avx(&self, x: &[f32], maps: Maps, out: &mut [f32]) {
-        self.run(x, maps, out);
     }
 
     /// The convolution over maps checked by `forward`.

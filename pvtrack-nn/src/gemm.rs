@@ -26,33 +26,6 @@ const PANEL_DEPTH: usize = 64;
 
 type Tile<const R: usize> = [[f32; TILE_COLS]; R];
 
-/// Whether this x86-64 CPU and OS run AVX (CPUID's AVX and OSXSAVE bits, and XCR0 saving the
-/// SSE and AVX state), asked once and remembered.
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn has_avx() -> bool {
-    use core::sync::atomic::{AtomicU8, Ordering};
-    const UNKNOWN: u8 = 0;
-    const NO: u8 = 1;
-    const YES: u8 = 2;
-    static STATE: AtomicU8 = AtomicU8::new(UNKNOWN);
-    match STATE.load(Ordering::Relaxed) {
-        NO => false,
-        YES => true,
-        _ => {
-            // SAFETY: CPUID exists on every x86-64 CPU; XGETBV is only run when CPUID says the
-            // OS enabled it (OSXSAVE).
-            let yes = unsafe {
-                use core::arch::x86_64::{__cpuid, _xgetbv};
-                let ecx = __cpuid(1).ecx;
-                let (avx, osxsave) = (ecx & (1 << 28) != 0, ecx & (1 << 27) != 0);
-                avx && osxsave && _xgetbv(0) & 0b110 == 0b110
-            };
-            STATE.store(if yes { YES } else { NO }, Ordering::Relaxed);
-            yes
-        }
-    }
-}
-
 /// [`tile_kernel`] with AVX: one 8-float register per row.
 ///
 /// # Safety
@@ -242,7 +215,7 @@ pub(crate) fn linear_tiled(
     out_f: usize,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if has_avx() {
+    if crate::cpu::has_avx() {
         // SAFETY: the CPU supports AVX (just checked); the arguments are passed on unchanged.
         unsafe { linear_avx(weight, bias, input, in_f, output, out_f) };
         return;

@@ -13,6 +13,7 @@ pub mod arena;
 pub mod attention;
 pub mod config;
 pub mod conv;
+mod cpu;
 pub mod crc32;
 pub mod error;
 pub mod exp;
