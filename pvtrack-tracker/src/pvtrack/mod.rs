@@ -224,33 +224,6 @@ impl<'w, 'a> PvTracker<'w, 'a> {
         &self.config
     }
 
-    /// Crops the points of `frame` (mapped by `to_local`, sensor → region frame) inside the
-    /// region's half extents into `crop`, keeping an even subset when more than fit. Answers
-    /// how many were written.
-    fn crop_region(&mut self, points: &[Point], to_local: &Isometry, region: &Box3) -> usize {
-        let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
-        let inside = |p: &Point| -> Option<Point> {
-            let q = p.transformed(to_local);
-            let ok = q.is_finite()
-                && q.x.abs() <= half[0]
-                && q.y.abs() <= half[1]
-                && q.z.abs() <= half[2];
-            ok.then_some(q)
-        };
-        let total = points.iter().filter(|p| inside(p).is_some()).count();
-        let cap = PV_CROP_POINTS;
-        let mut written = 0;
-        for (rank, q) in points.iter().filter_map(inside).enumerate() {
-            // Even pick: rank r is kept when ⌊r·cap/total⌋ steps (always, when all fit).
-            let keep = total <= cap || (rank * cap / total) != ((rank + 1) * cap / total);
-            if keep && written < cap {
-                self.buf.crop[written] = q;
-                written += 1;
-            }
-        }
-        written
-    }
-
     /// Rebuilds the network's template from the first and the latest template crops.
     fn refresh_template(&mut self) {
         let mut n = 0;
@@ -350,5 +323,111 @@ impl SingleTracker for PvTracker<'_, '_> {
         };
         let proposals = self.infer();
         self.conclude(frame, &prepared, &proposals)
+    }
+}
+
+/// Crops `points` (mapped by `to_local`, sensor → region frame) inside the region's half
+/// extents into `out`, keeping an even subset when more than fit. Answers how many were
+/// written.
+fn crop_region(points: &[Point], to_local: &Isometry, region: &Box3, out: &mut [Point]) -> usize {
+    let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
+    // The box that holds the region, axis-aligned in the sensor frame, with a margin for
+    // rounding: most of a scan lies outside it and is rejected without the rotation. Only
+    // what passes takes the exact test, so the crop is the same.
+    let centre = to_local.inverse_transform_point(&nalgebra::Point3::origin());
+    let rotation = to_local.rotation.to_rotation_matrix();
+    let margin = 0.01 + 1e-5 * (centre.x.abs() + centre.y.abs() + centre.z.abs());
+    // Sensor axis i spans Σ_j |R_ji| · half_j of the region (R maps sensor → region).
+    let reach: [f32; 3] = core::array::from_fn(|i| {
+        (0..3)
+            .map(|j| rotation[(j, i)].abs() * half[j])
+            .sum::<f32>()
+            + margin
+    });
+    let inside = |p: &Point| -> Option<Point> {
+        // NaN or infinite coordinates fail these compares too.
+        let near = (p.x - centre.x).abs() <= reach[0]
+            && (p.y - centre.y).abs() <= reach[1]
+            && (p.z - centre.z).abs() <= reach[2];
+        if !near {
+            return None;
+        }
+        let q = p.transformed(to_local);
+        let ok =
+            q.is_finite() && q.x.abs() <= half[0] && q.y.abs() <= half[1] && q.z.abs() <= half[2];
+        ok.then_some(q)
+    };
+    let total = points.iter().filter(|p| inside(p).is_some()).count();
+    let cap = out.len();
+    let mut written = 0;
+    for (rank, q) in points.iter().filter_map(inside).enumerate() {
+        // Even pick: rank r is kept when ⌊r·cap/total⌋ steps (always, when all fit).
+        let keep = total <= cap || (rank * cap / total) != ((rank + 1) * cap / total);
+        if keep && written < cap {
+            out[written] = q;
+            written += 1;
+        }
+    }
+    written
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The crop as the exact test alone makes it (no sphere in front).
+    fn crop_exact(points: &[Point], to_local: &Isometry, region: &Box3) -> ([Point; 400], usize) {
+        let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
+        let mut out = [Point::default(); 400];
+        let mut n = 0;
+        for p in points {
+            let q = p.transformed(to_local);
+            if q.is_finite() && q.x.abs() <= half[0] && q.y.abs() <= half[1] && q.z.abs() <= half[2]
+            {
+                out[n] = q;
+                n += 1;
+            }
+        }
+        (out, n)
+    }
+
+    #[test]
+    fn the_box_in_front_of_the_crop_never_drops_a_point_inside() {
+        // A tilted sensor and a region far away, where rounding is largest; points on a grid
+        // from 0.9 to 1.1 times each half extent, so that corners and faces are exactly on the
+        // boundary of what is kept.
+        let level = crate::Odometry {
+            roll: 0.12,
+            pitch: -0.08,
+            ..Default::default()
+        }
+        .gravity_alignment();
+        let region = Box3::new([70.0, -40.0, 1.5], 1.9, 2.3, 2.9, 0.7);
+        let local_to_sensor = level.inverse() * region.pose();
+        let to_local = local_to_sensor.inverse();
+        let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
+        let steps = [-1.1f32, -1.0, -0.9, 0.0, 0.9, 1.0, 1.1];
+        let mut points = [Point::default(); 7 * 7 * 7 + 3];
+        let mut i = 0;
+        for a in steps {
+            for b in steps {
+                for c in steps {
+                    let local = Point::new(a * half[0], b * half[1], c * half[2], 0.5);
+                    points[i] = local.transformed(&local_to_sensor);
+                    i += 1;
+                }
+            }
+        }
+        points[i] = Point::new(f32::NAN, -40.0, 1.5, 0.0);
+        points[i + 1] = Point::new(f32::INFINITY, 0.0, 0.0, 0.0);
+        points[i + 2] = Point::new(0.0, 0.0, 0.0, 0.0);
+
+        let (expected, n) = crop_exact(&points, &to_local, &region);
+        let mut out = [Point::default(); 400];
+        let written = crop_region(&points, &to_local, &region, &mut out);
+        // Rounding decides the boundary points either way; the 27 of 0 and ±0.9 are inside for sure.
+        assert!(n >= 27, "{n}");
+        assert_eq!(written, n);
+        assert_eq!(out[..written], expected[..n]);
     }
 }

@@ -8,7 +8,7 @@
 
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 
-use super::{ground_under, person_sized, PvTracker, Tracked};
+use super::{crop_region, ground_under, person_sized, PvTracker, Tracked};
 use crate::baseline::scan_interval;
 use crate::config::*;
 use crate::network::view::{crop_image, View};
@@ -115,7 +115,7 @@ impl PvTracker<'_, '_> {
         };
         let local_to_sensor = level.inverse() * region.pose();
         let sensor_to_local = local_to_sensor.inverse();
-        let cropped = self.crop_region(frame.points, &sensor_to_local, &region);
+        let cropped = crop_region(frame.points, &sensor_to_local, &region, &mut self.buf.crop);
 
         // The token grid's view box: the region less (SEARCH_OFFSET − VIEW_OFFSET) per face,
         // or all of it while compensating (the grown region is where the person may be).
