@@ -67,15 +67,16 @@ pub fn knn(
                 continue;
             };
             let d: [f32; CHUNK] = core::array::from_fn(|j| chunk[j].distance_squared(query));
-            let mut nearer = false;
-            for dj in d {
-                nearer |= dj < worst;
+            let mut nearer = 0u32;
+            for (j, dj) in d.iter().enumerate() {
+                nearer |= u32::from(*dj < worst) << j;
             }
-            if !nearer {
-                continue;
-            }
-            for (j, p) in chunk.iter().enumerate() {
-                if d[j] < worst && p.is_finite() {
+            // Only the points below the bound as it was are visited (bit by bit, not a branch
+            // per point); each is checked again against the bound as it has become.
+            while nearer != 0 {
+                let j = nearer.trailing_zeros() as usize;
+                nearer &= nearer - 1;
+                if d[j] < worst && chunk[j].is_finite() {
                     insert_sorted(indices, distances, k - 1, d[j], next + c * CHUNK + j);
                     worst = distances[k - 1];
                 }
