@@ -76,6 +76,7 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         ablate: Vec::new(),
         yaw_gain: None,
         walk_gain: None,
+        blend_radius: None,
         json: false,
         plot: true,
         out: args.out.clone(),

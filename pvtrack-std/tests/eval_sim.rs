@@ -45,6 +45,7 @@ fn args(data: &Path) -> EvalArgs {
         ablate: Vec::new(),
         yaw_gain: None,
         walk_gain: None,
+        blend_radius: None,
         json: false,
         plot: false,
         out: data.join("eval"),

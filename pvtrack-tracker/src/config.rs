@@ -112,6 +112,9 @@ pub const PRIOR_FOOTPRINT_SLACK: f32 = 0.6;
 pub const PRIOR_FULL_SCAN_POINTS: usize = 24;
 /// Footprint edge of the window that gathers a proposal's supporting points, metres.
 pub const PRIOR_WINDOW: f32 = 1.8;
+/// Candidates scoring below this fraction of the winner's are left out of its blend
+/// ([`crate::pvtrack::blend_nearby`]).
+pub const BLEND_FLOOR: f32 = 0.5;
 /// The token grid covers the reference box scaled by [`SEARCH_SCALE`] plus this on every face
 /// (not the whole 2 m search region, so the camera crop stays in front of the camera down to
 /// about a metre of range), metres.

@@ -346,13 +346,19 @@ fn reappear_aside(tracker: &mut PvTracker<'_, '_>) -> Vec<TrackState> {
 #[test]
 fn anti_shake_grows_the_region_to_refind_the_person() {
     let setup = Setup::new(21);
-    let with = setup.with(PvTrackerConfig::DEFAULT, reappear_aside);
+    // Seeded weights scatter their proposals at random: blending them would only move the
+    // walk (and so the carry) at random. This is about the region, so the winner alone.
+    let unblended = PvTrackerConfig {
+        blend_radius: 0.0,
+        ..PvTrackerConfig::DEFAULT
+    };
+    let with = setup.with(unblended, reappear_aside);
     assert!(with.contains(&TrackState::Tracking), "{with:?}");
     let mut ablation = Ablation::NONE;
     ablation.anti_shake = false;
     let config = PvTrackerConfig {
         ablation,
-        ..PvTrackerConfig::DEFAULT
+        ..unblended
     };
     let without = setup.with(config, reappear_aside);
     assert!(!without.contains(&TrackState::Tracking), "{without:?}");

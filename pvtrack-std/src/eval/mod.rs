@@ -98,6 +98,10 @@ pub struct EvalArgs {
     /// (`PvTrackerConfig::walk_gain`), for `--tracker pvtrack`.
     #[arg(long)]
     pub walk_gain: Option<f32>,
+    /// Override the radius within which proposals are blended into the winner's centre
+    /// (`PvTrackerConfig::blend_radius`, metres; 0 turns blending off), for `--tracker pvtrack`.
+    #[arg(long)]
+    pub blend_radius: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -153,6 +157,9 @@ fn run_tracklet_with(
             }
             if let Some(gain) = args.walk_gain {
                 config.walk_gain = gain;
+            }
+            if let Some(radius) = args.blend_radius {
+                config.blend_radius = radius;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             Ok(run_tracklet(

@@ -8,7 +8,7 @@
 
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 
-use super::{crop_region, ground_under, person_sized, PvTracker, Tracked};
+use super::{blend_nearby, crop_region, ground_under, person_sized, PvTracker, Tracked};
 use crate::baseline::scan_interval;
 use crate::config::*;
 use crate::network::view::{crop_image, View};
@@ -234,6 +234,14 @@ impl PvTracker<'_, '_> {
         });
         let best = order.iter().map(|&i| proposals[i]).find(|p| {
             !ablation.priors || person_sized(&self.buf.crop[..cropped], &p.center, p.yaw)
+        });
+        // Averaged with its near-duplicates among the candidates inside the region.
+        let best = best.map(|b| {
+            let mut near = [Proposal::EMPTY; PROPOSALS];
+            for (slot, &i) in near.iter_mut().zip(order.iter()) {
+                *slot = proposals[i];
+            }
+            blend_nearby(&b, &near[..order.len()], self.config.blend_radius)
         });
         let response = best.map_or(0.0, |p| p.score);
         let accepted = match best {
