@@ -410,3 +410,25 @@ fn heading_turns_toward_the_walking_direction() {
         "no scan walked fast enough to check: {outputs:?}"
     );
 }
+
+/// Blending moves the answered centre off the winning proposal (the seeded weights scatter
+/// several proposals over the person) but never the confidence, which stays the winner's.
+#[test]
+fn blending_moves_the_centre_not_the_confidence() {
+    let setup = Setup::new(21);
+    let alone = PvTrackerConfig {
+        blend_radius: 0.0,
+        ..PvTrackerConfig::DEFAULT
+    };
+    let blended = setup.with(PvTrackerConfig::DEFAULT, |t| walk(t, true, 5));
+    let winner = setup.with(alone, |t| walk(t, true, 5));
+    assert_eq!(blended.len(), 5);
+    // The first update starts from the same state, so it has the same winner.
+    assert_eq!(blended[0].confidence, winner[0].confidence);
+    assert_eq!(blended[0].state, winner[0].state);
+    let centres = |o: &[TrackOutput]| o.iter().map(|o| o.bbox.center).collect::<Vec<_>>();
+    assert_ne!(centres(&blended), centres(&winner));
+    for out in &blended {
+        assert_sane(out);
+    }
+}
