@@ -51,7 +51,7 @@ mod tests {
         let others = [
             best,
             proposal(1.2, 0.0, 0.8),
-            // Too weak (below half the best's score), too far, and outside the radius.
+            // Too weak (below half the best's score), then outside the radius.
             proposal(1.1, 0.1, 0.3),
             proposal(3.0, 0.0, 0.9),
         ];
