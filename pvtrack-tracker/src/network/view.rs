@@ -158,26 +158,33 @@ pub fn crop_image(image: &ImageView<'_>, rect: &Rect, side: usize, out: &mut [f3
         (rect.bottom - rect.top) / side as f32,
     );
     let texel = |x: i32, y: i32| image.pixel(x, y).unwrap_or([0; 3]);
-    for (i, px) in out.chunks_exact_mut(3).take(side * side).enumerate() {
-        let (row, col) = (i / side, i % side);
+    // Row by row, so that each row's vertical coordinate is worked out once.
+    let written = out.len().min(3 * side * side);
+    let rows = out[..written].chunks_mut(3 * side.max(1));
+    for (row, line) in rows.enumerate() {
         // Pixel centres at integer coordinates, as `pvtrack_nn::sample_bilinear`.
-        let u = rect.left + (col as f32 + 0.5) * sx - 0.5;
         let v = rect.top + (row as f32 + 0.5) * sy - 0.5;
-        let (u0, v0) = (libm::floorf(u), libm::floorf(v));
-        let (fu, fv) = (u - u0, v - v0);
+        let v0 = libm::floorf(v);
+        let fv = v - v0;
         // Saturating float → int keeps far-away crops in range; they read black.
-        let (x0, y0) = (u0 as i32, v0 as i32);
-        let [p00, p01, p10, p11] = [
-            texel(x0, y0),
-            texel(x0.saturating_add(1), y0),
-            texel(x0, y0.saturating_add(1)),
-            texel(x0.saturating_add(1), y0.saturating_add(1)),
-        ];
-        for (k, o) in px.iter_mut().enumerate() {
-            let top = p00[k] as f32 * (1.0 - fu) + p01[k] as f32 * fu;
-            let bottom = p10[k] as f32 * (1.0 - fu) + p11[k] as f32 * fu;
-            let v = top * (1.0 - fv) + bottom * fv;
-            *o = (v / 255.0 - 0.5) / 0.25;
+        let y0 = v0 as i32;
+        for (col, px) in line.chunks_exact_mut(3).enumerate() {
+            let u = rect.left + (col as f32 + 0.5) * sx - 0.5;
+            let u0 = libm::floorf(u);
+            let fu = u - u0;
+            let x0 = u0 as i32;
+            let [p00, p01, p10, p11] = [
+                texel(x0, y0),
+                texel(x0.saturating_add(1), y0),
+                texel(x0, y0.saturating_add(1)),
+                texel(x0.saturating_add(1), y0.saturating_add(1)),
+            ];
+            for (k, o) in px.iter_mut().enumerate() {
+                let top = p00[k] as f32 * (1.0 - fu) + p01[k] as f32 * fu;
+                let bottom = p10[k] as f32 * (1.0 - fu) + p11[k] as f32 * fu;
+                let v = top * (1.0 - fv) + bottom * fv;
+                *o = (v / 255.0 - 0.5) / 0.25;
+            }
         }
     }
 }
