@@ -47,7 +47,7 @@ impl<'w> OffsetAttention<'w> {
             expect_dim(what, c, layer.in_features())?;
             expect_dim(what, c, layer.out_features())?;
         }
-        if heads == 0 || c % heads != 0 {
+        if heads == 0 || !c.is_multiple_of(heads) {
             return Err(NnError::InvalidParameter {
                 what: "attention heads must divide the channels",
             });

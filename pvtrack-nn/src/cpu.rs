@@ -6,24 +6,51 @@
 /// SSE and AVX state), asked once and remembered.
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn has_avx() -> bool {
-    use core::sync::atomic::{AtomicU8, Ordering};
-    const UNKNOWN: u8 = 0;
+    static STATE: AtomicU8 = AtomicU8::new(UNKNOWN);
+    // SAFETY: CPUID exists on every x86-64 CPU; XGETBV is only run when CPUID says the OS
+    // enabled it (OSXSAVE).
+    remembered(&STATE, || unsafe {
+        use core::arch::x86_64::{__cpuid, _xgetbv};
+        let ecx = __cpuid(1).ecx;
+        let (avx, osxsave) = (ecx & (1 << 28) != 0, ecx & (1 << 27) != 0);
+        avx && osxsave && _xgetbv(0) & 0b110 == 0b110
+    })
+}
+
+/// Whether this x86-64 CPU and OS run AVX-512 F and DQ (CPUID leaf 7's bits, and XCR0 saving
+/// the opmask and all 512-bit register state as well), asked once and remembered.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx512() -> bool {
+    static STATE: AtomicU8 = AtomicU8::new(UNKNOWN);
+    // SAFETY: as in `has_avx`, which is checked first (it checks OSXSAVE); leaf 7 exists when
+    // the highest leaf (CPUID 0's EAX) reaches it.
+    remembered(&STATE, || unsafe {
+        use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+        if !has_avx() || __cpuid(0).eax < 7 {
+            return false;
+        }
+        let ebx = __cpuid_count(7, 0).ebx;
+        let (f, dq) = (ebx & (1 << 16) != 0, ebx & (1 << 17) != 0);
+        f && dq && _xgetbv(0) & 0b1110_0110 == 0b1110_0110
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+use core::sync::atomic::{AtomicU8, Ordering};
+#[cfg(target_arch = "x86_64")]
+const UNKNOWN: u8 = 0;
+
+/// `probe()`, asked the first time only: its answer is kept in `state`.
+#[cfg(target_arch = "x86_64")]
+fn remembered(state: &AtomicU8, probe: impl FnOnce() -> bool) -> bool {
     const NO: u8 = 1;
     const YES: u8 = 2;
-    static STATE: AtomicU8 = AtomicU8::new(UNKNOWN);
-    match STATE.load(Ordering::Relaxed) {
+    match state.load(Ordering::Relaxed) {
         NO => false,
         YES => true,
         _ => {
-            // SAFETY: CPUID exists on every x86-64 CPU; XGETBV is only run when CPUID says the
-            // OS enabled it (OSXSAVE).
-            let yes = unsafe {
-                use core::arch::x86_64::{__cpuid, _xgetbv};
-                let ecx = __cpuid(1).ecx;
-                let (avx, osxsave) = (ecx & (1 << 28) != 0, ecx & (1 << 27) != 0);
-                avx && osxsave && _xgetbv(0) & 0b110 == 0b110
-            };
-            STATE.store(if yes { YES } else { NO }, Ordering::Relaxed);
+            let yes = probe();
+            state.store(if yes { YES } else { NO }, Ordering::Relaxed);
             yes
         }
     }

@@ -77,6 +77,50 @@ unsafe fn linear_avx(
     output: &mut [f32],
     out_f: usize,
 ) {
+    // SAFETY: AVX is present (this function's contract); the arguments are passed on.
+    unsafe { with_avx_kernels(weight, bias, input, in_f, output, out_f, NO_WIDE) }
+}
+
+/// [`linear_avx`] with AVX-512: tiles with no ragged edge are done two at a time, sixteen
+/// columns in one 512-bit register a row ([`wide_tile_avx512`]).
+///
+/// # Safety
+/// The CPU must support AVX-512 F and DQ (and so AVX); the arguments as [`linear_tiled`]'s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx512f,avx512dq")]
+unsafe fn linear_avx512(
+    weight: &[f32],
+    bias: Option<&[f32]>,
+    input: &[f32],
+    in_f: usize,
+    output: &mut [f32],
+    out_f: usize,
+) {
+    let wide = |spot: FullTile<'_>, high: &[f32], output: &mut [f32]| {
+        // SAFETY: AVX-512 is present (this function's contract); `linear_with` hands over only
+        // pairs of tiles whose 8 rows and 16 columns all lie inside `input`, `output` and
+        // `bias`, with both panels packed to the same depth.
+        unsafe { wide_tile_avx512(spot, high, output) }
+    };
+    // SAFETY: AVX is present (this function's contract); the arguments are passed on.
+    unsafe { with_avx_kernels(weight, bias, input, in_f, output, out_f, Some(wide)) }
+}
+
+/// [`linear_with`] around the AVX kernels, and `wide` for pairs of full tiles when given.
+///
+/// # Safety
+/// The CPU must support AVX (and what `wide` needs); the arguments as [`linear_tiled`]'s.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn with_avx_kernels(
+    weight: &[f32],
+    bias: Option<&[f32]>,
+    input: &[f32],
+    in_f: usize,
+    output: &mut [f32],
+    out_f: usize,
+    wide: Option<impl FnMut(FullTile<'_>, &[f32], &mut [f32])>,
+) {
     let kernel = |acc: &mut Tile<AVX_TILE_ROWS>, x: [&[f32]; AVX_TILE_ROWS], p: &[f32], d| {
         // SAFETY: AVX is present (this function's contract); `linear_with` passes a panel of
         // `d` packed rows and input rows of `d` values.
@@ -87,8 +131,50 @@ unsafe fn linear_avx(
         // tiles whose 8 rows and 8 columns all lie inside `input`, `output` and `bias`.
         unsafe { full_tile_avx(spot, output) }
     };
-    let kernels = (kernel, Some(full), pack_panel_avx as PackPanel);
+    let kernels = (kernel, Some(full), wide, pack_panel_avx as PackPanel);
     linear_with::<AVX_TILE_ROWS>(weight, bias, input, in_f, output, out_f, kernels);
+}
+
+/// Two [`FullTile`]s side by side with AVX-512: columns `o0..o0 + 16`, the first eight packed
+/// in `spot.panel`, the next eight in `high`. Each sum is the same values in the same order
+/// as [`full_tile_avx`] on each half (multiply, then add), so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX-512 F and DQ; the tile's rows, its 16 columns and its inputs lie
+/// inside `input`, `output`, `bias` (when given), `spot.panel` and `high`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx512f,avx512dq")]
+unsafe fn wide_tile_avx512(spot: FullTile<'_>, high: &[f32], output: &mut [f32]) {
+    use core::arch::x86_64::{
+        __m512, _mm256_loadu_ps, _mm512_add_ps, _mm512_castps256_ps512, _mm512_insertf32x8,
+        _mm512_loadu_ps, _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps, _mm512_storeu_ps,
+    };
+    let (out_at, x_at) = spot.row_starts();
+    let (panel, depth) = (spot.panel, spot.depth);
+    // SAFETY: as in `full_tile_avx`, with o0 + 16 <= out_f and `high` as long as `panel`.
+    unsafe {
+        let start = |t: usize| match (spot.k0, spot.bias) {
+            (0, Some(bias)) => _mm512_loadu_ps(bias.as_ptr().add(spot.o0)),
+            (0, None) => _mm512_setzero_ps(),
+            _ => _mm512_loadu_ps(output.as_ptr().add(out_at[t])),
+        };
+        let mut a: [__m512; AVX_TILE_ROWS] = core::array::from_fn(start);
+        let x = x_at.map(|at| spot.input.as_ptr().add(at));
+        for i in 0..depth {
+            let low = _mm256_loadu_ps(panel.as_ptr().add(i * TILE_COLS));
+            let w = _mm512_insertf32x8::<1>(
+                _mm512_castps256_ps512(low),
+                _mm256_loadu_ps(high.as_ptr().add(i * TILE_COLS)),
+            );
+            for t in 0..AVX_TILE_ROWS {
+                let xv = _mm512_set1_ps(*x[t].add(i));
+                a[t] = _mm512_add_ps(a[t], _mm512_mul_ps(xv, w));
+            }
+        }
+        for (at, v) in out_at.iter().zip(&a) {
+            _mm512_storeu_ps(output.as_mut_ptr().add(*at), *v);
+        }
+    }
 }
 
 /// A tile whose rows and [`TILE_COLS`] columns are all real: rows `r0..r0 + R` of the input
@@ -106,6 +192,18 @@ struct FullTile<'a> {
     depth: usize,
 }
 
+#[cfg(target_arch = "x86_64")]
+impl FullTile<'_> {
+    /// Where each of its rows starts: in the output (at column `o0`) and in the input (at
+    /// input `k0`).
+    fn row_starts(&self) -> ([usize; AVX_TILE_ROWS], [usize; AVX_TILE_ROWS]) {
+        (
+            core::array::from_fn(|t| (self.r0 + t) * self.out_f + self.o0),
+            core::array::from_fn(|t| (self.r0 + t) * self.in_f + self.k0),
+        )
+    }
+}
+
 /// A [`FullTile`] with AVX, its sums started from and stored to `output` directly (a vector
 /// load and store a row, instead of the element-wise copies the ragged tiles need): the same
 /// values in the same order as [`tile_kernel_avx`] on the copied tile, so the same bits.
@@ -120,19 +218,16 @@ unsafe fn full_tile_avx(spot: FullTile<'_>, output: &mut [f32]) {
         __m256, _mm256_add_ps, _mm256_broadcast_ss, _mm256_loadu_ps, _mm256_mul_ps,
         _mm256_setzero_ps, _mm256_storeu_ps,
     };
+    let (out_at, x_at) = spot.row_starts();
     let FullTile {
         input,
-        in_f,
-        out_f,
         bias,
         panel,
-        r0,
         o0,
         k0,
         depth,
+        ..
     } = spot;
-    let out_at = |t: usize| (r0 + t) * out_f + o0;
-    let x_at = |t: usize| (r0 + t) * in_f + k0;
     // SAFETY: by the caller's promise every row r0 + t < rows, o0 + 8 <= out_f, k0 + depth
     // <= in_f, `bias` has out_f values and `panel` at least depth · 8: all loads and stores
     // below are in bounds.
@@ -141,9 +236,9 @@ unsafe fn full_tile_avx(spot: FullTile<'_>, output: &mut [f32]) {
             (0, Some(bias)) => _mm256_loadu_ps(bias.as_ptr().add(o0)),
             (0, None) => _mm256_setzero_ps(),
             // A later panel continues the partial sums already stored.
-            _ => _mm256_loadu_ps(output.as_ptr().add(out_at(t))),
+            _ => _mm256_loadu_ps(output.as_ptr().add(out_at[t])),
         });
-        let x: [*const f32; AVX_TILE_ROWS] = core::array::from_fn(|t| input.as_ptr().add(x_at(t)));
+        let x: [*const f32; AVX_TILE_ROWS] = x_at.map(|at| input.as_ptr().add(at));
         for i in 0..depth {
             let w = _mm256_loadu_ps(panel.as_ptr().add(i * TILE_COLS));
             for t in 0..AVX_TILE_ROWS {
@@ -151,8 +246,8 @@ unsafe fn full_tile_avx(spot: FullTile<'_>, output: &mut [f32]) {
                 a[t] = _mm256_add_ps(a[t], _mm256_mul_ps(xv, w));
             }
         }
-        for (t, v) in a.iter().enumerate() {
-            _mm256_storeu_ps(output.as_mut_ptr().add(out_at(t)), *v);
+        for (at, v) in out_at.iter().zip(&a) {
+            _mm256_storeu_ps(output.as_mut_ptr().add(*at), *v);
         }
     }
 }
@@ -215,6 +310,13 @@ pub(crate) fn linear_tiled(
     out_f: usize,
 ) {
     #[cfg(target_arch = "x86_64")]
+    if crate::cpu::has_avx512() {
+        // SAFETY: the CPU supports AVX-512 F and DQ (just checked); the arguments are passed
+        // on unchanged.
+        unsafe { linear_avx512(weight, bias, input, in_f, output, out_f) };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
     if crate::cpu::has_avx() {
         // SAFETY: the CPU supports AVX (just checked); the arguments are passed on unchanged.
         unsafe { linear_avx(weight, bias, input, in_f, output, out_f) };
@@ -227,12 +329,16 @@ pub(crate) fn linear_tiled(
         in_f,
         output,
         out_f,
-        (tile_kernel, NO_FULL, pack_panel as PackPanel),
+        (tile_kernel, NO_FULL, NO_WIDE, pack_panel as PackPanel),
     );
 }
 
 /// No separate full-tile kernel: every tile goes through the copied accumulators.
 const NO_FULL: Option<fn(FullTile<'_>, &mut [f32])> = None;
+/// A kernel for two full tiles side by side: the first tile, the second's panel, the output.
+type WideKernel = fn(FullTile<'_>, &[f32], &mut [f32]);
+/// No kernel for two full tiles side by side.
+const NO_WIDE: Option<WideKernel> = None;
 
 /// The packing and tiling loops around `kernel`, `R` rows a tile.
 #[inline(always)]
@@ -243,11 +349,12 @@ fn linear_with<const R: usize>(
     in_f: usize,
     output: &mut [f32],
     out_f: usize,
-    // The tile kernel, the kernel for tiles with no ragged edge (if there is one), and the
-    // panel packer.
-    (mut kernel, mut full, pack): (
+    // The tile kernel, the kernel for tiles with no ragged edge (if there is one), the kernel
+    // for two such tiles side by side (if there is one) and the panel packer.
+    (mut kernel, mut full, mut wide, pack): (
         impl FnMut(&mut Tile<R>, [&[f32]; R], &[f32], usize),
         Option<impl FnMut(FullTile<'_>, &mut [f32])>,
+        Option<impl FnMut(FullTile<'_>, &[f32], &mut [f32])>,
         PackPanel,
     ),
 ) {
@@ -255,8 +362,61 @@ fn linear_with<const R: usize>(
     if rows == 0 {
         return;
     }
+    // What every tile shares; each takes its own panel and position.
+    let shared = FullTile {
+        input,
+        in_f,
+        out_f,
+        bias,
+        panel: &[],
+        r0: 0,
+        o0: 0,
+        k0: 0,
+        depth: 0,
+    };
     let mut panel = [0.0f32; TILE_COLS * PANEL_DEPTH];
-    for o0 in (0..out_f).step_by(TILE_COLS) {
+    let mut o0 = 0;
+    while o0 < out_f {
+        if let (Some(wide), true) = (wide.as_mut(), o0 + 2 * TILE_COLS <= out_f) {
+            // Two panels' worth of columns at once.
+            let mut high = [0.0f32; TILE_COLS * PANEL_DEPTH];
+            for k0 in (0..in_f).step_by(PANEL_DEPTH) {
+                let depth = PANEL_DEPTH.min(in_f - k0);
+                let o1 = o0 + TILE_COLS;
+                // SAFETY: as below.
+                unsafe { pack(&mut panel, weight, in_f, o0, TILE_COLS, k0, depth) };
+                // SAFETY: as below.
+                unsafe { pack(&mut high, weight, in_f, o1, TILE_COLS, k0, depth) };
+                let (low, high) = (&panel[..depth * TILE_COLS], &high[..depth * TILE_COLS]);
+                for r0 in (0..rows).step_by(R) {
+                    if r0 + R <= rows {
+                        let spot = FullTile {
+                            panel: low,
+                            r0,
+                            o0,
+                            k0,
+                            depth,
+                            ..shared
+                        };
+                        wide(spot, high, output);
+                    } else {
+                        for (panel, o0) in [(low, o0), (high, o1)] {
+                            let spot = FullTile {
+                                panel,
+                                r0,
+                                o0,
+                                k0,
+                                depth,
+                                ..shared
+                            };
+                            ragged_tile(spot, rows, TILE_COLS, &mut kernel, output);
+                        }
+                    }
+                }
+            }
+            o0 += 2 * TILE_COLS;
+            continue;
+        }
         let cols = TILE_COLS.min(out_f - o0);
         for k0 in (0..in_f).step_by(PANEL_DEPTH) {
             let depth = PANEL_DEPTH.min(in_f - k0);
@@ -264,47 +424,76 @@ fn linear_with<const R: usize>(
             // present, is the only caller passing the AVX one.
             unsafe { pack(&mut panel, weight, in_f, o0, cols, k0, depth) };
             for r0 in (0..rows).step_by(R) {
-                let live = R.min(rows - r0);
-                if let (Some(full), TILE_COLS, true) = (full.as_mut(), cols, live == R) {
+                if let (Some(full), TILE_COLS, true) = (full.as_mut(), cols, r0 + R <= rows) {
                     let spot = FullTile {
-                        input,
-                        in_f,
-                        out_f,
-                        bias,
                         panel: &panel[..depth * TILE_COLS],
                         r0,
                         o0,
                         k0,
                         depth,
+                        ..shared
                     };
                     full(spot, output);
                     continue;
                 }
-                // Rows past the end repeat the last row; their sums are never stored.
-                let row = |t: usize| (r0 + t).min(rows - 1);
-                let mut acc: Tile<R> = [[0.0; TILE_COLS]; R];
-                for (t, acc_row) in acc.iter_mut().enumerate() {
-                    let out_row = &output[row(t) * out_f..][..out_f];
-                    // Element by element from the source (a slice copy or skipping the zero
-                    // case stops LLVM keeping the Cortex-M7 accumulators in registers: 20 %
-                    // more instructions there).
-                    for (j, a) in acc_row.iter_mut().enumerate().take(cols) {
-                        *a = match (k0, bias) {
-                            (0, Some(bias)) => bias[o0 + j],
-                            (0, None) => 0.0,
-                            // A later panel continues the partial sums already stored.
-                            _ => out_row[o0 + j],
-                        };
-                    }
-                }
-                let x = core::array::from_fn(|t| &input[row(t) * in_f + k0..][..depth]);
-                kernel(&mut acc, x, &panel, depth);
-                for (t, acc_row) in acc.iter().enumerate().take(live) {
-                    let out_row = &mut output[(r0 + t) * out_f..][..out_f];
-                    out_row[o0..o0 + cols].copy_from_slice(&acc_row[..cols]);
-                }
+                let spot = FullTile {
+                    panel: &panel,
+                    r0,
+                    o0,
+                    k0,
+                    depth,
+                    ..shared
+                };
+                ragged_tile(spot, rows, cols, &mut kernel, output);
             }
         }
+        o0 += TILE_COLS;
+    }
+}
+
+/// One tile through the copied accumulators, `cols` of its columns real: rows past `rows`
+/// repeat the last row, and their sums (and columns past `cols`) are never stored. `spot`
+/// says where, as for a [`FullTile`].
+#[inline(always)]
+fn ragged_tile<const R: usize>(
+    spot: FullTile<'_>,
+    rows: usize,
+    cols: usize,
+    kernel: &mut impl FnMut(&mut Tile<R>, [&[f32]; R], &[f32], usize),
+    output: &mut [f32],
+) {
+    let FullTile {
+        input,
+        in_f,
+        out_f,
+        bias,
+        panel,
+        r0,
+        o0,
+        k0,
+        depth,
+    } = spot;
+    let live = R.min(rows - r0);
+    let row = |t: usize| (r0 + t).min(rows - 1);
+    let mut acc: Tile<R> = [[0.0; TILE_COLS]; R];
+    for (t, acc_row) in acc.iter_mut().enumerate() {
+        let out_row = &output[row(t) * out_f..][..out_f];
+        // Element by element from the source (a slice copy or skipping the zero case stops
+        // LLVM keeping the Cortex-M7 accumulators in registers: 20 % more instructions there).
+        for (j, a) in acc_row.iter_mut().enumerate().take(cols) {
+            *a = match (k0, bias) {
+                (0, Some(bias)) => bias[o0 + j],
+                (0, None) => 0.0,
+                // A later panel continues the partial sums already stored.
+                _ => out_row[o0 + j],
+            };
+        }
+    }
+    let x = core::array::from_fn(|t| &input[row(t) * in_f + k0..][..depth]);
+    kernel(&mut acc, x, panel, depth);
+    for (t, acc_row) in acc.iter().enumerate().take(live) {
+        let out_row = &mut output[(r0 + t) * out_f..][..out_f];
+        out_row[o0..o0 + cols].copy_from_slice(&acc_row[..cols]);
     }
 }
 
@@ -436,11 +625,18 @@ mod tests {
         out
     }
 
-    /// Every path sums in the same order: the AVX tiles equal the SSE/scalar tiles bit for bit
-    /// (ragged rows and columns, more than one panel, with and without bias).
+    /// Every path sums in the same order: the AVX-512 and AVX tiles equal the SSE/scalar tiles
+    /// bit for bit (ragged rows and columns, more than one panel, with and without bias).
     #[test]
     fn every_path_gives_the_same_bits() {
-        for &(rows, in_f, out_f) in &[(1, 3, 5), (13, 70, 9), (64, 48, 48), (17, 130, 24)] {
+        for &(rows, in_f, out_f) in &[
+            (1, 3, 5),
+            (13, 70, 9),
+            (64, 48, 48),
+            (17, 130, 24),
+            (16, 40, 40),
+            (9, 64, 32),
+        ] {
             let weight = fill(out_f * in_f, 7);
             let bias = fill(out_f, 11);
             let input = fill(rows * in_f, 3);
@@ -460,9 +656,18 @@ mod tests {
                     in_f,
                     &mut scalar[..n],
                     out_f,
-                    (tile_kernel, NO_FULL, pack_panel as PackPanel),
+                    (tile_kernel, NO_FULL, NO_WIDE, pack_panel as PackPanel),
                 );
                 linear_tiled(w, bias, x, in_f, &mut reference[..n], out_f);
+                // The AVX path by itself too, where the dispatch above took AVX-512.
+                #[cfg(target_arch = "x86_64")]
+                let mut avx = [0.0f32; 4096];
+                #[cfg(target_arch = "x86_64")]
+                if crate::cpu::has_avx() {
+                    // SAFETY: the CPU supports AVX (just checked).
+                    unsafe { linear_avx(w, bias, x, in_f, &mut avx[..n], out_f) };
+                    assert_eq!(avx[..n], reference[..n]);
+                }
                 for r in 0..rows {
                     for o in 0..out_f {
                         let mut sum = bias.map_or(0.0, |b| b[o]);

@@ -15,7 +15,7 @@ pub const POINT_BYTES: usize = 16;
 /// Values are kept as stored, non-finite ones included: consumers filter
 /// with [`Point::is_finite`].
 pub fn parse_velodyne(bytes: &[u8], path: &Path) -> Result<Vec<Point>, KittiError> {
-    if bytes.len() % POINT_BYTES != 0 {
+    if !bytes.len().is_multiple_of(POINT_BYTES) {
         return Err(KittiError::VelodyneLength {
             path: path.to_path_buf(),
             len: bytes.len() as u64,
