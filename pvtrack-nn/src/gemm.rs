@@ -11,8 +11,10 @@
 //! On x86-64 with AVX (detected at run time, once) the tile is 8 rows × one 8-float register,
 //! eight accumulators, and a tile with no ragged edge loads its sums from the output (or bias)
 //! and stores them back with one vector move a row (callgrind: 35.0 → 28.8 M instructions per
-//! network forward); without AVX, 4 rows × two SSE registers. Both multiply then add (never a
-//! fused multiply-add), so every sum is bit-identical on every path and to the Cortex-M7's.
+//! network forward); with AVX-512 as well, two such tiles side by side are one 512-bit register
+//! a row (`pvtrack bench`: network 1.81–1.85 → 1.72–1.77 ms in alternating runs); without AVX,
+//! 4 rows × two SSE registers. All multiply then add (never a fused multiply-add), so every sum
+//! is bit-identical on every path and to the Cortex-M7's.
 
 /// Input rows per tile on the SSE and scalar paths.
 const TILE_ROWS: usize = 4;
