@@ -181,7 +181,7 @@ unsafe fn wide_tile_avx512(spot: FullTile<'_>, high: &[f32], output: &mut [f32])
 
 /// A tile whose rows and [`TILE_COLS`] columns are all real: rows `r0..r0 + R` of the input
 /// and output, outputs `o0..o0 + TILE_COLS`, inputs `k0..k0 + depth` (packed in `panel`).
-#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+#[derive(Clone, Copy)]
 struct FullTile<'a> {
     input: &'a [f32],
     in_f: usize,
@@ -194,10 +194,22 @@ struct FullTile<'a> {
     depth: usize,
 }
 
-#[cfg(target_arch = "x86_64")]
-impl FullTile<'_> {
+impl<'a> FullTile<'a> {
+    /// This tile's shared parts (input, sizes, bias) at another position, with `panel`.
+    fn at(&self, panel: &'a [f32], r0: usize, o0: usize, k0: usize, depth: usize) -> Self {
+        Self {
+            panel,
+            r0,
+            o0,
+            k0,
+            depth,
+            ..*self
+        }
+    }
+
     /// Where each of its rows starts: in the output (at column `o0`) and in the input (at
     /// input `k0`).
+    #[cfg(target_arch = "x86_64")]
     fn row_starts(&self) -> ([usize; AVX_TILE_ROWS], [usize; AVX_TILE_ROWS]) {
         (
             core::array::from_fn(|t| (self.r0 + t) * self.out_f + self.o0),
@@ -377,11 +389,12 @@ fn linear_with<const R: usize>(
         depth: 0,
     };
     let mut panel = [0.0f32; TILE_COLS * PANEL_DEPTH];
+    // The second panel of a pair of tiles (only with a `wide` kernel).
+    let mut high = [0.0f32; TILE_COLS * PANEL_DEPTH];
     let mut o0 = 0;
     while o0 < out_f {
         if let (Some(wide), true) = (wide.as_mut(), o0 + 2 * TILE_COLS <= out_f) {
             // Two panels' worth of columns at once.
-            let mut high = [0.0f32; TILE_COLS * PANEL_DEPTH];
             for k0 in (0..in_f).step_by(PANEL_DEPTH) {
                 let depth = PANEL_DEPTH.min(in_f - k0);
                 let o1 = o0 + TILE_COLS;
@@ -392,25 +405,10 @@ fn linear_with<const R: usize>(
                 let (low, high) = (&panel[..depth * TILE_COLS], &high[..depth * TILE_COLS]);
                 for r0 in (0..rows).step_by(R) {
                     if r0 + R <= rows {
-                        let spot = FullTile {
-                            panel: low,
-                            r0,
-                            o0,
-                            k0,
-                            depth,
-                            ..shared
-                        };
-                        wide(spot, high, output);
+                        wide(shared.at(low, r0, o0, k0, depth), high, output);
                     } else {
                         for (panel, o0) in [(low, o0), (high, o1)] {
-                            let spot = FullTile {
-                                panel,
-                                r0,
-                                o0,
-                                k0,
-                                depth,
-                                ..shared
-                            };
+                            let spot = shared.at(panel, r0, o0, k0, depth);
                             ragged_tile(spot, rows, TILE_COLS, &mut kernel, output);
                         }
                     }
@@ -422,30 +420,20 @@ fn linear_with<const R: usize>(
         let cols = TILE_COLS.min(out_f - o0);
         for k0 in (0..in_f).step_by(PANEL_DEPTH) {
             let depth = PANEL_DEPTH.min(in_f - k0);
-            // SAFETY: the packer suits this CPU: `linear_avx`, which runs only where AVX is
-            // present, is the only caller passing the AVX one.
+            // SAFETY: the packer suits this CPU: `linear_avx` and `linear_avx512`, which run
+            // only where AVX is present, are the only callers passing the AVX one.
             unsafe { pack(&mut panel, weight, in_f, o0, cols, k0, depth) };
             for r0 in (0..rows).step_by(R) {
                 if let (Some(full), TILE_COLS, true) = (full.as_mut(), cols, r0 + R <= rows) {
-                    let spot = FullTile {
-                        panel: &panel[..depth * TILE_COLS],
-                        r0,
-                        o0,
-                        k0,
-                        depth,
-                        ..shared
-                    };
-                    full(spot, output);
+                    full(
+                        shared.at(&panel[..depth * TILE_COLS], r0, o0, k0, depth),
+                        output,
+                    );
                     continue;
                 }
-                let spot = FullTile {
-                    panel: &panel,
-                    r0,
-                    o0,
-                    k0,
-                    depth,
-                    ..shared
-                };
+                // The whole panel array, not its packed part: sliced, the Cortex-M7 build
+                // runs 17 % more instructions per update (125.3 M against 107.3 M).
+                let spot = shared.at(&panel, r0, o0, k0, depth);
                 ragged_tile(spot, rows, cols, &mut kernel, output);
             }
         }
