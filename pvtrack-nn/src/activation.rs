@@ -14,9 +14,7 @@ pub fn relu(x: &mut [f32]) {
 /// GELU in its erf form, `0.5·x·(1 + erf(x/√2))` (torch's default, candle's `gelu_erf`), not
 /// the tanh approximation; `erf` is [`erf`], within 6·10⁻⁷ of the true value.
 pub fn gelu(x: &mut [f32]) {
-    if crate::cpu::with_avx(|| gelu_loop(x)).is_none() {
-        gelu_loop(x);
-    }
+    crate::cpu::with_avx(|| gelu_loop(x));
 }
 
 #[inline(always)]
@@ -60,9 +58,7 @@ pub fn softmax_rows(x: &mut [f32], width: usize) {
     if width == 0 {
         return;
     }
-    if crate::cpu::with_avx(|| softmax_loop(x, width)).is_none() {
-        softmax_loop(x, width);
-    }
+    crate::cpu::with_avx(|| softmax_loop(x, width));
 }
 
 #[inline(always)]

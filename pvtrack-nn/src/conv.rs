@@ -97,9 +97,7 @@ impl<'w> Conv3x3<'w> {
         let maps = Maps { h, w, wo };
         let (x, out) = (input.data(), out.data_mut());
         // With AVX where the CPU has it (the stem's 16 outputs are two registers, not four).
-        if crate::cpu::with_avx(|| self.run(x, maps, out)).is_none() {
-            self.run(x, maps, out);
-        }
+        crate::cpu::with_avx(|| self.run(x, maps, out));
         Ok(())
     }
 

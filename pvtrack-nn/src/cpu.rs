@@ -56,11 +56,10 @@ fn remembered(state: &AtomicU8, probe: impl FnOnce() -> bool) -> bool {
     }
 }
 
-/// Runs `f` in a function compiled with AVX, so that the `#[inline(always)]` loops `f` calls
-/// are vectorised eight wide instead of four; answers `None` (without running `f`) where the
-/// CPU has no AVX.
+/// Runs `f`, in a function compiled with AVX where the CPU has it, so that the
+/// `#[inline(always)]` loops `f` calls are vectorised eight wide instead of four.
 #[inline(always)]
-pub(crate) fn with_avx<R>(f: impl FnOnce() -> R) -> Option<R> {
+pub(crate) fn with_avx<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]
     if has_avx() {
         /// # Safety
@@ -70,8 +69,7 @@ pub(crate) fn with_avx<R>(f: impl FnOnce() -> R) -> Option<R> {
             f()
         }
         // SAFETY: the CPU supports AVX (just checked).
-        return Some(unsafe { run(f) });
+        return unsafe { run(f) };
     }
-    let _ = f;
-    None
+    f()
 }
