@@ -151,17 +151,31 @@ unsafe fn wide_tile_avx512(spot: FullTile<'_>, high: &[f32], output: &mut [f32])
         __m512, _mm256_loadu_ps, _mm512_add_ps, _mm512_castps256_ps512, _mm512_insertf32x8,
         _mm512_loadu_ps, _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps, _mm512_storeu_ps,
     };
-    let (out_at, x_at) = spot.row_starts();
-    let (panel, depth) = (spot.panel, spot.depth);
+    let FullTile {
+        input,
+        in_f,
+        out_f,
+        bias,
+        panel,
+        r0,
+        o0,
+        k0,
+        depth,
+    } = spot;
+    let out_at = |t: usize| (r0 + t) * out_f + o0;
+    let x_at = |t: usize| (r0 + t) * in_f + k0;
     // SAFETY: as in `full_tile_avx`, with o0 + 16 <= out_f and `high` as long as `panel`.
     unsafe {
-        let start = |t: usize| match (spot.k0, spot.bias) {
-            (0, Some(bias)) => _mm512_loadu_ps(bias.as_ptr().add(spot.o0)),
+        let mut a: [__m512; AVX_TILE_ROWS] = core::array::from_fn(|t| match (k0, bias) {
+            (0, Some(bias)) => _mm512_loadu_ps(bias.as_ptr().add(o0)),
             (0, None) => _mm512_setzero_ps(),
-            _ => _mm512_loadu_ps(output.as_ptr().add(out_at[t])),
-        };
-        let mut a: [__m512; AVX_TILE_ROWS] = core::array::from_fn(start);
-        let x = x_at.map(|at| spot.input.as_ptr().add(at));
+            // A later panel continues the partial sums already stored.
+            _ => _mm512_loadu_ps(output.as_ptr().add(out_at(t))),
+        });
+        // Row pointers as `full_tile_avx` makes them: there, offsets taken from an array
+        // instead had LLVM rebuild every row's address in each step of the loop (+7 %
+        // instructions per forward, callgrind).
+        let x: [*const f32; AVX_TILE_ROWS] = core::array::from_fn(|t| input.as_ptr().add(x_at(t)));
         for i in 0..depth {
             let low = _mm256_loadu_ps(panel.as_ptr().add(i * TILE_COLS));
             let w = _mm512_insertf32x8::<1>(
@@ -173,8 +187,8 @@ unsafe fn wide_tile_avx512(spot: FullTile<'_>, high: &[f32], output: &mut [f32])
                 a[t] = _mm512_add_ps(a[t], _mm512_mul_ps(xv, w));
             }
         }
-        for (at, v) in out_at.iter().zip(&a) {
-            _mm512_storeu_ps(output.as_mut_ptr().add(*at), *v);
+        for (t, v) in a.iter().enumerate() {
+            _mm512_storeu_ps(output.as_mut_ptr().add(out_at(t)), *v);
         }
     }
 }
@@ -206,16 +220,6 @@ impl<'a> FullTile<'a> {
             ..*self
         }
     }
-
-    /// Where each of its rows starts: in the output (at column `o0`) and in the input (at
-    /// input `k0`).
-    #[cfg(target_arch = "x86_64")]
-    fn row_starts(&self) -> ([usize; AVX_TILE_ROWS], [usize; AVX_TILE_ROWS]) {
-        (
-            core::array::from_fn(|t| (self.r0 + t) * self.out_f + self.o0),
-            core::array::from_fn(|t| (self.r0 + t) * self.in_f + self.k0),
-        )
-    }
 }
 
 /// A [`FullTile`] with AVX, its sums started from and stored to `output` directly (a vector
@@ -232,16 +236,19 @@ unsafe fn full_tile_avx(spot: FullTile<'_>, output: &mut [f32]) {
         __m256, _mm256_add_ps, _mm256_broadcast_ss, _mm256_loadu_ps, _mm256_mul_ps,
         _mm256_setzero_ps, _mm256_storeu_ps,
     };
-    let (out_at, x_at) = spot.row_starts();
     let FullTile {
         input,
+        in_f,
+        out_f,
         bias,
         panel,
+        r0,
         o0,
         k0,
         depth,
-        ..
     } = spot;
+    let out_at = |t: usize| (r0 + t) * out_f + o0;
+    let x_at = |t: usize| (r0 + t) * in_f + k0;
     // SAFETY: by the caller's promise every row r0 + t < rows, o0 + 8 <= out_f, k0 + depth
     // <= in_f, `bias` has out_f values and `panel` at least depth · 8: all loads and stores
     // below are in bounds.
@@ -250,9 +257,9 @@ unsafe fn full_tile_avx(spot: FullTile<'_>, output: &mut [f32]) {
             (0, Some(bias)) => _mm256_loadu_ps(bias.as_ptr().add(o0)),
             (0, None) => _mm256_setzero_ps(),
             // A later panel continues the partial sums already stored.
-            _ => _mm256_loadu_ps(output.as_ptr().add(out_at[t])),
+            _ => _mm256_loadu_ps(output.as_ptr().add(out_at(t))),
         });
-        let x: [*const f32; AVX_TILE_ROWS] = x_at.map(|at| input.as_ptr().add(at));
+        let x: [*const f32; AVX_TILE_ROWS] = core::array::from_fn(|t| input.as_ptr().add(x_at(t)));
         for i in 0..depth {
             let w = _mm256_loadu_ps(panel.as_ptr().add(i * TILE_COLS));
             for t in 0..AVX_TILE_ROWS {
@@ -260,8 +267,8 @@ unsafe fn full_tile_avx(spot: FullTile<'_>, output: &mut [f32]) {
                 a[t] = _mm256_add_ps(a[t], _mm256_mul_ps(xv, w));
             }
         }
-        for (at, v) in out_at.iter().zip(&a) {
-            _mm256_storeu_ps(output.as_mut_ptr().add(*at), *v);
+        for (t, v) in a.iter().enumerate() {
+            _mm256_storeu_ps(output.as_mut_ptr().add(out_at(t)), *v);
         }
     }
 }
