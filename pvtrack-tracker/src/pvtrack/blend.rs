@@ -11,7 +11,11 @@ use crate::network::Proposal;
 /// within `radius` of it (metres, region frame) that score at least [`BLEND_FLOOR`] × its
 /// score; `best` itself counts when it is among the candidates. Height, heading and score
 /// stay `best`'s. A non-positive `radius`, or no candidate near enough, leaves it as it is.
-pub fn blend_nearby(best: &Proposal, candidates: &[Proposal], radius: f32) -> Proposal {
+pub fn blend_nearby<'p>(
+    best: &Proposal,
+    candidates: impl IntoIterator<Item = &'p Proposal>,
+    radius: f32,
+) -> Proposal {
     if radius.is_nan() || radius <= 0.0 {
         return *best;
     }

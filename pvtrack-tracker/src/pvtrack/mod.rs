@@ -383,7 +383,7 @@ fn crop_region(points: &[Point], to_local: &Isometry, region: &Box3, out: &mut [
 mod tests {
     use super::*;
 
-    /// The crop as the exact test alone makes it (no sphere in front).
+    /// The crop as the exact test alone makes it (no box in front).
     fn crop_exact(points: &[Point], to_local: &Isometry, region: &Box3) -> ([Point; 400], usize) {
         let half = [0.5 * region.l, 0.5 * region.w, 0.5 * region.h];
         let mut out = [Point::default(); 400];

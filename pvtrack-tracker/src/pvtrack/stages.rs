@@ -236,13 +236,8 @@ impl PvTracker<'_, '_> {
             !ablation.priors || person_sized(&self.buf.crop[..cropped], &p.center, p.yaw)
         });
         // Averaged with its near-duplicates among the candidates inside the region.
-        let best = best.map(|b| {
-            let mut near = [Proposal::EMPTY; PROPOSALS];
-            for (slot, &i) in near.iter_mut().zip(order.iter()) {
-                *slot = proposals[i];
-            }
-            blend_nearby(&b, &near[..order.len()], self.config.blend_radius)
-        });
+        let candidates = order.iter().map(|&i| &proposals[i]);
+        let best = best.map(|b| blend_nearby(&b, candidates, self.config.blend_radius));
         let response = best.map_or(0.0, |p| p.score);
         let accepted = match best {
             Some(_) if ablation.anti_shake => self.anti_shake.accepts(response),
