@@ -343,22 +343,24 @@ fn reappear_aside(tracker: &mut PvTracker<'_, '_>) -> Vec<TrackState> {
         .collect()
 }
 
+/// The defaults with the winning proposal answered alone (no blending).
+const UNBLENDED: PvTrackerConfig = PvTrackerConfig {
+    blend_radius: 0.0,
+    ..PvTrackerConfig::DEFAULT
+};
+
 #[test]
 fn anti_shake_grows_the_region_to_refind_the_person() {
     let setup = Setup::new(21);
     // Seeded weights scatter their proposals at random: blending them would only move the
     // walk (and so the carry) at random. This is about the region, so the winner alone.
-    let unblended = PvTrackerConfig {
-        blend_radius: 0.0,
-        ..PvTrackerConfig::DEFAULT
-    };
-    let with = setup.with(unblended, reappear_aside);
+    let with = setup.with(UNBLENDED, reappear_aside);
     assert!(with.contains(&TrackState::Tracking), "{with:?}");
     let mut ablation = Ablation::NONE;
     ablation.anti_shake = false;
     let config = PvTrackerConfig {
         ablation,
-        ..unblended
+        ..UNBLENDED
     };
     let without = setup.with(config, reappear_aside);
     assert!(!without.contains(&TrackState::Tracking), "{without:?}");
@@ -416,12 +418,8 @@ fn heading_turns_toward_the_walking_direction() {
 #[test]
 fn blending_moves_the_centre_not_the_confidence() {
     let setup = Setup::new(21);
-    let alone = PvTrackerConfig {
-        blend_radius: 0.0,
-        ..PvTrackerConfig::DEFAULT
-    };
     let blended = setup.with(PvTrackerConfig::DEFAULT, |t| walk(t, true, 5));
-    let winner = setup.with(alone, |t| walk(t, true, 5));
+    let winner = setup.with(UNBLENDED, |t| walk(t, true, 5));
     assert_eq!(blended.len(), 5);
     // The first update starts from the same state, so it has the same winner.
     assert_eq!(blended[0].confidence, winner[0].confidence);
