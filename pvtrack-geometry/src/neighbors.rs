@@ -2,7 +2,10 @@
 //! interpolation over the three nearest centres (paper eq. 1).
 //!
 //! Brute force over the input: the clouds here are small (≤ a few thousand
-//! points) and a fixed scan keeps the cost the same every frame.
+//! points) and a fixed scan keeps the cost about the same every frame. `knn`
+//! over a large cloud first bounds the answer from a sample, so that only the
+//! points within the bound are sorted in; a bound that proves too tight costs
+//! a second scan (1.6 % of the tracker's searches for k = 3, none for k = 16).
 
 use crate::config::{IDW_EPSILON, IDW_NEIGHBOURS};
 use crate::{GeometryError, Point};
@@ -33,65 +36,28 @@ pub fn knn(
         return Err(GeometryError::NonFinite);
     }
     let k = indices.len();
-    // Phase 1: the first k finite points, kept sorted.
+    if k == 0 {
+        // Only whether any point is finite matters.
+        return match points.iter().any(Point::is_finite) {
+            true => Ok(0),
+            false => Err(GeometryError::EmptyInput),
+        };
+    }
     let mut found = 0;
-    let mut any_finite = false;
-    let mut next = points.len();
-    for (i, p) in points.iter().enumerate() {
-        // (With k = 0 only whether any point is finite matters.)
-        if found == k && any_finite {
-            next = i;
-            break;
-        }
-        if !p.is_finite() {
-            continue;
-        }
-        any_finite = true;
-        if k > 0 {
-            insert_sorted(indices, distances, found, p.distance_squared(query), i);
-            found += 1;
-        }
+    if points.len() >= SAMPLED_MIN_POINTS_PER_NEIGHBOUR * k {
+        found = nearest_within(
+            points,
+            query,
+            sampled_bound(points, query, k),
+            indices,
+            distances,
+        );
     }
-    // Phase 2 (the list is full): a point enters only when strictly nearer than the farthest
-    // kept, so a later point at an equal distance loses. Distances come eight at a time with no
-    // branch (the loop vectorises); a non-finite point's distance is NaN or +∞, never below
-    // the bound, so it is rejected by the same compare. Only the rare entrant is checked.
-    if found == k && k > 0 {
-        const CHUNK: usize = 8;
-        let rest = &points[next..];
-        let mut worst = distances[k - 1];
-        let mut chunks = rest.chunks_exact(CHUNK);
-        for (c, chunk) in chunks.by_ref().enumerate() {
-            // A fixed-size chunk: the distances and the compare unroll without bounds checks.
-            let Ok(chunk) = <&[Point; CHUNK]>::try_from(chunk) else {
-                continue;
-            };
-            let d: [f32; CHUNK] = core::array::from_fn(|j| chunk[j].distance_squared(query));
-            let mut nearer = 0u32;
-            for (j, dj) in d.iter().enumerate() {
-                nearer |= u32::from(*dj < worst) << j;
-            }
-            // Only the points below the bound as it was are visited (bit by bit, not a branch
-            // per point); each is checked again against the bound as it has become.
-            while nearer != 0 {
-                let j = nearer.trailing_zeros() as usize;
-                nearer &= nearer - 1;
-                if d[j] < worst && chunk[j].is_finite() {
-                    insert_sorted(indices, distances, k - 1, d[j], next + c * CHUNK + j);
-                    worst = distances[k - 1];
-                }
-            }
-        }
-        let tail = rest.len() - chunks.remainder().len();
-        for (j, p) in chunks.remainder().iter().enumerate() {
-            let dj = p.distance_squared(query);
-            if dj < worst && p.is_finite() {
-                insert_sorted(indices, distances, k - 1, dj, next + tail + j);
-                worst = distances[k - 1];
-            }
-        }
+    if found < k {
+        // No bound, or a sample that bounded too tightly: every finite point is a candidate.
+        found = nearest_within(points, query, f32::INFINITY, indices, distances);
     }
-    if !any_finite {
+    if found == 0 {
         return Err(GeometryError::EmptyInput);
     }
     for j in found..k {
@@ -99,6 +65,158 @@ pub fn knn(
         indices[j] = indices[found - 1];
     }
     Ok(found)
+}
+
+/// Clouds of at least this many points per neighbour asked for are searched with a bound
+/// taken from a sample first ([`sampled_bound`]).
+const SAMPLED_MIN_POINTS_PER_NEIGHBOUR: usize = 16;
+/// Every this-many-th point is in the sample.
+const SAMPLE_STRIDE: usize = 8;
+/// The bound is the sample's `(k / SAMPLE_RANK_DIVISOR + 1)`-th smallest distance: on the
+/// tracker's clouds that bounds too tightly in 0 of 99 k searches for k = 16 and 1.6 % for
+/// k = 3 (a quarter, `⌈k / 4⌉`, failed 11 % and 16 %).
+const SAMPLE_RANK_DIVISOR: usize = 3;
+/// The rank is capped here (the sample's distances are kept in a fixed array).
+const MAX_SAMPLE_RANK: usize = 8;
+
+/// A squared distance that about `2k` points of the cloud lie within: a rank of the distances
+/// of every [`SAMPLE_STRIDE`]-th point. +∞ when the sample is too small to say.
+///
+/// Why: filling the list from the points in input order sorts in every point nearer than
+/// those before it, and the tracker's clouds come in scan order, so the nearest approach ring
+/// by ring and most of the cost was such insertions. Only points within the bound are
+/// sorted in now; the bound decides nothing, because [`nearest_within`] finding fewer than
+/// `k` points within it makes [`knn`] search again without one.
+fn sampled_bound(points: &[Point], query: &Point, k: usize) -> f32 {
+    let rank = (k / SAMPLE_RANK_DIVISOR + 1).min(MAX_SAMPLE_RANK);
+    let mut smallest = [f32::INFINITY; MAX_SAMPLE_RANK];
+    let mut seen = 0;
+    for p in points.iter().step_by(SAMPLE_STRIDE) {
+        let d = p.distance_squared(query);
+        if p.is_finite() && d < smallest[rank - 1] {
+            let mut j = rank - 1;
+            while j > 0 && smallest[j - 1] > d {
+                smallest[j] = smallest[j - 1];
+                j -= 1;
+            }
+            smallest[j] = d;
+        }
+        seen += usize::from(p.is_finite());
+    }
+    if seen < rank {
+        return f32::INFINITY;
+    }
+    smallest[rank - 1]
+}
+
+/// The `k = indices.len() ≥ 1` finite points nearest `query` among those at most `bound`
+/// (squared) from it, sorted, ties to the lower index; answers how many were found (the
+/// slots past that are left as they were). With `bound = +∞` every finite point is a
+/// candidate, as its distance is at most +∞.
+fn nearest_within(
+    points: &[Point],
+    query: &Point,
+    bound: f32,
+    indices: &mut [usize],
+    distances: &mut [f32],
+) -> usize {
+    let k = indices.len();
+    let mut found = 0;
+    // While the list fills, a point enters when within the bound; once full, only when
+    // strictly nearer than the farthest kept, so a later point at an equal distance loses.
+    let mut limit = bound;
+    let mut consider = |d: f32, p: &Point, i: usize, found: &mut usize, limit: &mut f32| {
+        let enters = if *found < k { d <= bound } else { d < *limit };
+        if enters && p.is_finite() {
+            let last = (*found).min(k - 1);
+            insert_sorted(indices, distances, last, d, i);
+            *found = (*found + 1).min(k);
+            if *found == k {
+                *limit = distances[k - 1];
+            }
+        }
+    };
+    // Distances eight at a time with no branch (the loop vectorises); a non-finite point's
+    // distance is NaN or +∞, so it fails the compare or the finiteness check. Only the points
+    // within the limit as it was are visited (bit by bit, not a branch per point).
+    let mut chunks = points.chunks_exact(CHUNK);
+    for (c, chunk) in chunks.by_ref().enumerate() {
+        // A fixed-size chunk: the distances and the compare unroll without bounds checks.
+        let Ok(chunk) = <&[Point; CHUNK]>::try_from(chunk) else {
+            continue;
+        };
+        let (d, mut within) = chunk_distances(chunk, query, limit);
+        while within != 0 {
+            let j = within.trailing_zeros() as usize;
+            within &= within - 1;
+            consider(d[j], &chunk[j], c * CHUNK + j, &mut found, &mut limit);
+        }
+    }
+    let tail = points.len() - chunks.remainder().len();
+    for (j, p) in chunks.remainder().iter().enumerate() {
+        consider(
+            p.distance_squared(query),
+            p,
+            tail + j,
+            &mut found,
+            &mut limit,
+        );
+    }
+    found
+}
+
+/// Points per [`chunk_distances`] call.
+const CHUNK: usize = 8;
+
+/// The squared distances of a chunk of points to `query` and the bit mask of those at most
+/// `limit` (bit `j` for point `j`; NaN is never within).
+#[cfg(not(target_arch = "x86_64"))]
+fn chunk_distances(chunk: &[Point; CHUNK], query: &Point, limit: f32) -> ([f32; CHUNK], u32) {
+    let d: [f32; CHUNK] = core::array::from_fn(|j| chunk[j].distance_squared(query));
+    let mut within = 0u32;
+    for (j, dj) in d.iter().enumerate() {
+        within |= u32::from(*dj <= limit) << j;
+    }
+    (d, within)
+}
+
+/// [`chunk_distances`] with SSE: four points are transposed into x, y and z lanes and the
+/// mask is one `movmskps`, where the compiler built it bit by bit from scalar compares (the
+/// chunk loop was half of `knn`'s time, perf). The same subtractions, products and sums in
+/// the same order as [`Point::distance_squared`], so the same bits.
+#[cfg(target_arch = "x86_64")]
+fn chunk_distances(chunk: &[Point; CHUNK], query: &Point, limit: f32) -> ([f32; CHUNK], u32) {
+    use core::arch::x86_64::{
+        _mm_add_ps, _mm_cmple_ps, _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_movemask_ps,
+        _mm_mul_ps, _mm_set1_ps, _mm_storeu_ps, _mm_sub_ps, _mm_unpackhi_ps, _mm_unpacklo_ps,
+    };
+    let mut d = [0.0f32; CHUNK];
+    let mut within = 0u32;
+    let at = |p: &Point| core::ptr::from_ref(p).cast::<f32>();
+    // SAFETY: SSE2 is part of x86-64. `Point` is `repr(C)` of four `f32`, so each load reads
+    // exactly one point (of `chunk` or the query); each store writes four floats of `d` at
+    // 0 or 4.
+    unsafe {
+        let q = _mm_loadu_ps(at(query));
+        let limit = _mm_set1_ps(limit);
+        for half in 0..CHUNK / 4 {
+            let [a, b, c, e] =
+                core::array::from_fn(|j| _mm_sub_ps(_mm_loadu_ps(at(&chunk[4 * half + j])), q));
+            // (ax bx ay by), (cx ex cy ey), (az bz ai bi), (cz ez ci ei)
+            let (ab_xy, ce_xy) = (_mm_unpacklo_ps(a, b), _mm_unpacklo_ps(c, e));
+            let (ab_zi, ce_zi) = (_mm_unpackhi_ps(a, b), _mm_unpackhi_ps(c, e));
+            let x = _mm_movelh_ps(ab_xy, ce_xy);
+            let y = _mm_movehl_ps(ce_xy, ab_xy);
+            let z = _mm_movelh_ps(ab_zi, ce_zi);
+            let sum = _mm_add_ps(
+                _mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)),
+                _mm_mul_ps(z, z),
+            );
+            _mm_storeu_ps(d.as_mut_ptr().add(4 * half), sum);
+            within |= (_mm_movemask_ps(_mm_cmple_ps(sum, limit)) as u32) << (4 * half);
+        }
+    }
+    (d, within)
 }
 
 /// Puts `(d, i)` into the sorted `distances[..=last]` / `indices[..=last]`, shifting the larger
@@ -244,6 +362,23 @@ mod tests {
         assert_eq!(knn(&cloud, &p(0.0), &mut idx, &mut d2), Ok(4));
         assert_eq!(idx, [4, 1, 2, 0]);
         assert_eq!(d2, [0.25, 1.0, 1.0, 9.0]);
+    }
+
+    #[test]
+    fn knn_searches_again_when_the_sample_bounds_too_tightly() {
+        // Every 8th point (the sample) is near, all others far: the sample's bound holds only
+        // the sampled points, fewer than k, so the search must run again without a bound.
+        let cloud: [Point; 256] = core::array::from_fn(|i| match i % SAMPLE_STRIDE {
+            0 => p(i as f32 * 0.001),
+            _ => p(50.0 + i as f32),
+        });
+        let k = 16;
+        assert!(cloud.len() >= SAMPLED_MIN_POINTS_PER_NEIGHBOUR * k);
+        assert!(sampled_bound(&cloud, &p(0.0), k) < 1.0);
+        let (mut idx, mut d2) = ([0; 16], [0.0; 16]);
+        assert_eq!(knn(&cloud, &p(0.0), &mut idx, &mut d2), Ok(16));
+        // The 32 sampled points are the nearest: the first 16 of them in order.
+        assert_eq!(idx, core::array::from_fn(|j| j * SAMPLE_STRIDE));
     }
 
     #[test]

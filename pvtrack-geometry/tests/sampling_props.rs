@@ -20,6 +20,24 @@ fn finite(cloud: &[Point]) -> Vec<(usize, Point)> {
         .collect()
 }
 
+/// `knn` over a cloud with at least one finite point gives the brute-force answer: sorted by
+/// distance, ties to the lower index, padded with the farthest found.
+fn knn_is_brute_force(cloud: &[Point], query: &Point, k: usize) -> Result<(), TestCaseError> {
+    let mut idx = vec![usize::MAX; k];
+    let mut d2 = vec![f32::NAN; k];
+    let found = knn(cloud, query, &mut idx, &mut d2).unwrap();
+    let mut oracle: Vec<(f32, usize)> = finite(cloud)
+        .iter()
+        .map(|&(i, p)| (p.distance_squared(query), i))
+        .collect();
+    oracle.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    prop_assert_eq!(found, k.min(oracle.len()));
+    for j in 0..k {
+        prop_assert_eq!((d2[j], idx[j]), oracle[j.min(found - 1)], "slot {}", j);
+    }
+    Ok(())
+}
+
 proptest! {
     #[test]
     fn knn_equals_brute_force(cloud in cloud_with_junk(120), query in any_point(20.0), k in 0usize..20) {
@@ -41,6 +59,33 @@ proptest! {
         }
     }
 
+    /// Clouds as the tracker hands them over: scan rings in order, repeated in a cycle to fill
+    /// the buffer (as `resample` does), with some junk. These are large enough for the
+    /// sample-bounded search, and the repeats make ties at every distance.
+    #[test]
+    fn knn_over_scan_ordered_clouds_equals_brute_force(
+        rings in prop::collection::vec((0.2f32..6.0, -1.0f32..1.5, 3usize..60), 1..12),
+        junk in prop::collection::vec((0usize..2000, prop::bool::ANY), 0..6),
+        length in 200usize..1200,
+        query in any_point(4.0),
+        k in 1usize..20,
+    ) {
+        let mut scan = Vec::new();
+        for &(radius, z, count) in &rings {
+            for j in 0..count {
+                let a = j as f32 / count as f32 * core::f32::consts::TAU;
+                scan.push(Point::new(radius * a.cos(), radius * a.sin(), z, 0.5));
+            }
+        }
+        let mut cloud: Vec<Point> = scan.iter().cycle().take(length).copied().collect();
+        for &(at, nan) in &junk {
+            let bad = if nan { f32::NAN } else { f32::INFINITY };
+            let at = at % cloud.len();
+            cloud[at].x = bad;
+        }
+        knn_is_brute_force(&cloud, &query, k)?;
+    }
+
     /// Many equal distances (a few distinct points, repeated): ties go to the lower index, in
     /// both the filling and the full-list phases.
     #[test]
@@ -51,16 +96,7 @@ proptest! {
     ) {
         let cloud: Vec<Point> = picks.iter().map(|&i| distinct[i % distinct.len()]).collect();
         let query = Point::new(0.0, 0.0, 0.0, 0.0);
-        let mut idx = vec![usize::MAX; k];
-        let mut d2 = vec![f32::NAN; k];
-        let found = knn(&cloud, &query, &mut idx, &mut d2).unwrap();
-        let mut oracle: Vec<(f32, usize)> =
-            finite(&cloud).iter().map(|&(i, p)| (p.distance_squared(&query), i)).collect();
-        oracle.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        prop_assert_eq!(found, k.min(oracle.len()));
-        for j in 0..k {
-            prop_assert_eq!((d2[j], idx[j]), oracle[j.min(found - 1)], "slot {}", j);
-        }
+        knn_is_brute_force(&cloud, &query, k)?;
     }
 
     #[test]
