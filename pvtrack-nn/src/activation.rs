@@ -64,15 +64,45 @@ pub fn softmax_rows(x: &mut [f32], width: usize) {
 #[inline(always)]
 fn softmax_loop(x: &mut [f32], width: usize) {
     for row in x.chunks_exact_mut(width) {
-        let max = row.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
-        for v in row.iter_mut() {
-            *v = exp(*v - max);
-        }
+        let max = row_max(row);
+        // Whole chunks of [`LANES`]: LLVM's own vector loops start at 32 elements and ran the
+        // rows of 16 (the template's tokens) scalar.
+        each_in_chunks(row, |v| exp(v - max));
         let inv = 1.0 / sum(row);
-        for v in row.iter_mut() {
-            *v *= inv;
+        each_in_chunks(row, |v| v * inv);
+    }
+}
+
+/// `*v = f(*v)` for every element, a fixed-size chunk of [`LANES`] at a time (the chunk's
+/// loop unrolls into vector code), then the tail.
+#[inline(always)]
+fn each_in_chunks(x: &mut [f32], f: impl Fn(f32) -> f32) {
+    let (chunks, tail) = x.as_chunks_mut::<LANES>();
+    for c in chunks {
+        for v in c.iter_mut() {
+            *v = f(*v);
         }
     }
+    for v in tail {
+        *v = f(*v);
+    }
+}
+
+/// The largest of `x` (NaN ignored, as `f32::max` does), over [`LANES`] running maxima so
+/// that it vectorises; −∞ for an empty row. The order cannot change the value: only a
+/// −0 against a +0 could differ, and `exp(v − max)` is the same for both.
+#[inline(always)]
+fn row_max(x: &[f32]) -> f32 {
+    let (chunks, tail) = x.as_chunks::<LANES>();
+    let mut acc = [f32::NEG_INFINITY; LANES];
+    for c in chunks {
+        for j in 0..LANES {
+            acc[j] = acc[j].max(c[j]);
+        }
+    }
+    acc.into_iter()
+        .chain(tail.iter().copied())
+        .fold(f32::NEG_INFINITY, f32::max)
 }
 
 /// `Σ x` over [`LANES`] accumulators, in the same fixed order as the dot products.
