@@ -38,13 +38,16 @@ impl<'w, const L: usize> MiniPointNet<'w, L> {
         self.layers[L - 1].out_features()
     }
 
-    /// Scratch floats for groups of `group_size` points (two ping-pong activations of one group).
-    pub fn scratch_len(&self, group_size: usize) -> usize {
-        2 * group_size * self.widest
+    /// Scratch floats for `batch` groups of `group_size` points at a time (two ping-pong
+    /// activations of that many points).
+    pub fn scratch_len(&self, group_size: usize, batch: usize) -> usize {
+        2 * batch * group_size * self.widest
     }
 
-    /// `out[g, out] = max over s of MLP(groups[g, s, in])`. Groups are processed one at a time,
-    /// so the scratch holds one group only.
+    /// `out[g, out] = max over s of MLP(groups[g, s, in])`. As many groups as `scratch` holds
+    /// (at least one, see [`Self::scratch_len`]) go through each layer as one matrix product:
+    /// the layer's weights are packed once per batch, where one group at a time packed them
+    /// for every 8 or 16 rows (about as much work as the products themselves).
     pub fn forward(
         &self,
         groups: Tensor<'_>,
@@ -56,7 +59,7 @@ impl<'w, const L: usize> MiniPointNet<'w, L> {
         expect_dim("point MLP input features", self.in_features(), cin)?;
         expect_dim("point MLP output groups", g, og)?;
         expect_dim("point MLP output features", self.out_features(), oc)?;
-        let needed = self.scratch_len(s);
+        let needed = self.scratch_len(s, 1);
         if scratch.len() < needed {
             return Err(NnError::ScratchTooSmall {
                 needed,
@@ -68,32 +71,39 @@ impl<'w, const L: usize> MiniPointNet<'w, L> {
                 what: "point groups must not be empty",
             });
         }
-        let (ping, pong) = scratch[..needed].split_at_mut(s * self.widest);
+        let batch = (scratch.len() / needed).min(g.max(1));
+        let (ping, pong) = scratch[..needed * batch].split_at_mut(batch * s * self.widest);
         let width_out = self.out_features();
         if width_out == 0 || cin == 0 {
             out.data_mut().fill(0.0);
             return Ok(());
         }
-        for (group, pooled) in groups
+        for (groups, pooled) in groups
             .data()
-            .chunks_exact(s * cin)
-            .zip(out.data_mut().chunks_exact_mut(width_out))
+            .chunks(batch * s * cin)
+            .zip(out.data_mut().chunks_mut(batch * width_out))
         {
-            let mut input: &[f32] = group;
+            let rows = groups.len() / cin;
+            let mut input: &[f32] = groups;
             let (mut current, mut next) = (&mut *ping, &mut *pong);
             for (i, layer) in self.layers.iter().enumerate() {
-                let produced = &mut current[..s * layer.out_features()];
+                let produced = &mut current[..rows * layer.out_features()];
                 layer.forward_rows(input, produced);
                 if i + 1 < L {
                     relu(produced);
                 }
                 core::mem::swap(&mut current, &mut next);
-                input = &next[..s * layer.out_features()];
+                input = &next[..rows * layer.out_features()];
             }
-            pooled.fill(f32::NEG_INFINITY);
-            for point in input.chunks_exact(width_out) {
-                for (m, v) in pooled.iter_mut().zip(point) {
-                    *m = m.max(*v);
+            for (group, pooled) in input
+                .chunks_exact(s * width_out)
+                .zip(pooled.chunks_exact_mut(width_out))
+            {
+                pooled.fill(f32::NEG_INFINITY);
+                for point in group.chunks_exact(width_out) {
+                    for (m, v) in pooled.iter_mut().zip(point) {
+                        *m = m.max(*v);
+                    }
                 }
             }
         }

@@ -30,6 +30,9 @@ pub const SEARCH_CENTRES: usize = 64;
 pub const TEMPLATE_CENTRES: usize = 32;
 /// Points per kNN group.
 pub const GROUP_POINTS: usize = 16;
+/// Groups (kNN groups or proposal groups) that go through a point MLP's layers as one matrix
+/// product; their activations are taken from the arena.
+pub const POINT_MLP_BATCH: usize = 8;
 /// Hidden width of the shared point MLP (3 → this → C1).
 pub const POINT_HIDDEN: usize = 32;
 /// Point-branch feature width C1.

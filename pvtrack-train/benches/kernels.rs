@@ -105,7 +105,7 @@ fn point_mlp(c: &mut Criterion, rng: &mut SplitMix64) {
     let xt = mirror::tensor(&x, &[groups, size, 3]).unwrap();
     let owned = params.each_ref().map(Owned::from);
     let net = nn::MiniPointNet::new(owned.each_ref().map(Owned::layer)).unwrap();
-    let mut scratch = vec![0.0; net.scratch_len(size)];
+    let mut scratch = vec![0.0; net.scratch_len(size, groups)];
     let mut y = vec![0.0; groups * 64];
     let mut group = c.benchmark_group("point MLP 1024x3 -> 32 -> 64 + max-pool");
     group.bench_function("pvtrack-nn", |b| {

@@ -141,7 +141,7 @@ fn point_branch(l: &Layers<'_, '_>, points: &[Point], k: usize) -> (Vec<Point>, 
     }
     let mlp = nn::MiniPointNet::new([l.linear("point.mlp.0"), l.linear("point.mlp.1")]).unwrap();
     let mut pooled = vec![0.0; k * POINT_CHANNELS];
-    let mut scratch = vec![0.0; mlp.scratch_len(GROUP_POINTS)];
+    let mut scratch = vec![0.0; mlp.scratch_len(GROUP_POINTS, 1)];
     mlp.forward(
         t(&groups, &[k, GROUP_POINTS, 3]),
         &mut TensorMut::new(&mut pooled, Shape::of([k, POINT_CHANNELS])).unwrap(),

@@ -462,10 +462,24 @@ fn mini_pointnet_matches_candle() -> Result<()> {
     let (x, xt) = random_tensor(&mut rng, &[g, s, 3], 1.0);
     let owned = params.each_ref().map(OwnedLinear::from);
     let net = nn::MiniPointNet::new(owned.each_ref().map(OwnedLinear::layer)).unwrap();
-    let mut y = Vec::new();
-    let mut scratch = vec![f32::NAN; net.scratch_len(s)];
-    net.forward(t(&x, &[g, s, 3]), &mut out(&mut y, &[g, 64]), &mut scratch)
-        .unwrap();
-    assert_close("mini-PointNet", &y, &mirror::mini_pointnet(&params, &xt)?);
+    let theirs = mirror::mini_pointnet(&params, &xt)?;
+    // One group at a time, batches of 5 (the last one ragged: 64 = 12 · 5 + 4), all at once:
+    // the same bits each way, as every output sums its inputs in the same order.
+    let mut first: Option<Vec<f32>> = None;
+    for batch in [1, 5, g] {
+        let mut y = Vec::new();
+        let mut scratch = vec![f32::NAN; net.scratch_len(s, batch)];
+        net.forward(t(&x, &[g, s, 3]), &mut out(&mut y, &[g, 64]), &mut scratch)
+            .unwrap();
+        assert_close("mini-PointNet", &y, &theirs);
+        let first = first.get_or_insert_with(|| y.clone());
+        assert!(
+            first
+                .iter()
+                .zip(&y)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "batch {batch} changed the bits"
+        );
+    }
     Ok(())
 }

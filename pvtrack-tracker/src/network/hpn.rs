@@ -19,8 +19,8 @@ use pvtrack_nn::{relu, Bump, Linear, MiniPointNet, Shape, Tensor};
 use super::layers::{Loader, PROPOSAL_INPUT, PROPOSAL_OUTPUT, SEED_INPUT, SEED_OUTPUT};
 use super::{NetworkError, Proposal};
 use crate::config::{
-    PROPOSALS, PROPOSAL_GROUP, PROPOSAL_HIDDEN, SEARCH_TOKENS, SEED_HIDDEN, TEMPLATE_TOKENS,
-    TOKEN_CHANNELS, VOTE_RADIUS,
+    POINT_MLP_BATCH, PROPOSALS, PROPOSAL_GROUP, PROPOSAL_HIDDEN, SEARCH_TOKENS, SEED_HIDDEN,
+    TEMPLATE_TOKENS, TOKEN_CHANNELS, VOTE_RADIUS,
 };
 
 /// The logistic function, saturating cleanly for large |x|.
@@ -134,7 +134,7 @@ impl<'w> Hpn<'w> {
             Shape::of([PROPOSALS, PROPOSAL_GROUP, PROPOSAL_INPUT]),
         )?;
         let mut pooled = bump.tensor(Shape::of([PROPOSALS, PROPOSAL_HIDDEN]))?;
-        let mlp_scratch = bump.take(self.proposal.scratch_len(PROPOSAL_GROUP))?;
+        let mlp_scratch = bump.take(self.proposal.scratch_len(PROPOSAL_GROUP, POINT_MLP_BATCH))?;
         self.proposal.forward(groups, &mut pooled, mlp_scratch)?;
         relu(pooled.data_mut());
         let mut head = bump.tensor(Shape::of([PROPOSALS, PROPOSAL_OUTPUT]))?;

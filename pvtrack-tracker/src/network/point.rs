@@ -14,7 +14,7 @@ use pvtrack_nn::{relu, AttentionBlock, Bump, Linear, MiniPointNet, Shape, Tensor
 
 use super::layers::Loader;
 use super::NetworkError;
-use crate::config::{GROUP_POINTS, POINT_CHANNELS, POINT_HIDDEN, SEARCH_CENTRES};
+use crate::config::{GROUP_POINTS, POINT_CHANNELS, POINT_HIDDEN, POINT_MLP_BATCH, SEARCH_CENTRES};
 
 /// The branch's layers.
 pub(crate) struct PointBranch<'w> {
@@ -45,18 +45,27 @@ impl<'w> PointBranch<'w> {
     ) -> Result<(), NetworkError> {
         let k = centres.len();
         let mut bump = Bump::new(scratch);
+        let mut pooled = bump.tensor(Shape::of([k, POINT_CHANNELS]))?;
+        let xyz = bump.take(k * 3)?;
+        let mut hidden = bump.tensor(Shape::of([k, POINT_HIDDEN]))?;
+        let mut position = bump.tensor(Shape::of([k, POINT_CHANNELS]))?;
+        // FPS distances, the groups and the MLP's activations are dead once the groups are
+        // pooled, so the attention's scratch reuses their room (the MLP's batches of groups
+        // would not fit beside it).
+        let shared = bump.take(bump.remaining())?;
+        let mut early = Bump::new(&mut *shared);
 
         // FPS: fixed K picks (repeats when the cloud has fewer distinct points).
         let mut picked = [0usize; SEARCH_CENTRES];
         let picked = picked.get_mut(..k).ok_or(NetworkError::InputLength)?;
-        let min_distance = bump.take(points.len())?;
+        let min_distance = early.take(points.len())?;
         farthest_point_sample(points, min_distance, picked)?;
         for (c, &i) in centres.iter_mut().zip(picked.iter()) {
             *c = points.get(i).copied().unwrap_or_default();
         }
 
         // kNN groups in centre-relative coordinates.
-        let groups = bump.take(k * GROUP_POINTS * 3)?;
+        let groups = early.take(k * GROUP_POINTS * 3)?;
         let (mut members, mut d2) = ([0usize; GROUP_POINTS], [0.0f32; GROUP_POINTS]);
         for (centre, group) in centres
             .iter()
@@ -69,27 +78,23 @@ impl<'w> PointBranch<'w> {
             }
         }
         let groups = Tensor::new(groups, Shape::of([k, GROUP_POINTS, 3]))?;
-        let mut pooled = bump.tensor(Shape::of([k, POINT_CHANNELS]))?;
-        let mlp_scratch = bump.take(self.mlp.scratch_len(GROUP_POINTS))?;
+        let mlp_scratch = early.take(self.mlp.scratch_len(GROUP_POINTS, POINT_MLP_BATCH))?;
         self.mlp.forward(groups, &mut pooled, mlp_scratch)?;
 
         // Positional embedding of the centres, added to the group features.
-        let xyz = bump.take(k * 3)?;
         for (c, row) in centres.iter().zip(xyz.chunks_exact_mut(3)) {
             row.copy_from_slice(&[c.x, c.y, c.z]);
         }
         let xyz = Tensor::new(xyz, Shape::of([k, 3]))?;
-        let mut hidden = bump.tensor(Shape::of([k, POINT_HIDDEN]))?;
         self.position[0].forward(xyz, &mut hidden)?;
         relu(hidden.data_mut());
-        let mut position = bump.tensor(Shape::of([k, POINT_CHANNELS]))?;
         self.position[1].forward(hidden.view(), &mut position)?;
         for (f, p) in pooled.data_mut().iter_mut().zip(position.data()) {
             *f += p;
         }
 
         let mut out = TensorMut::new(out, Shape::of([k, POINT_CHANNELS]))?;
-        let block_scratch = bump.take(self.attention.scratch_len(k, k))?;
+        let block_scratch = Bump::new(shared).take(self.attention.scratch_len(k, k))?;
         let tokens = pooled.view();
         self.attention
             .forward(tokens, tokens, &mut out, None, block_scratch)?;
