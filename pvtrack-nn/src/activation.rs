@@ -14,8 +14,10 @@ pub fn relu(x: &mut [f32]) {
 /// GELU in its erf form, `0.5·x·(1 + erf(x/√2))` (torch's default, candle's `gelu_erf`), not
 /// the tanh approximation; `erf` is [`erf`], within 6·10⁻⁷ of the true value.
 pub fn gelu(x: &mut [f32]) {
-    crate::cpu::with_avx(|| gelu_loop(x));
+    gelu_avx(x);
 }
+
+crate::cpu::with_avx!(fn gelu_avx(x: &mut [f32]) = gelu_loop);
 
 #[inline(always)]
 fn gelu_loop(x: &mut [f32]) {
@@ -58,8 +60,10 @@ pub fn softmax_rows(x: &mut [f32], width: usize) {
     if width == 0 {
         return;
     }
-    crate::cpu::with_avx(|| softmax_loop(x, width));
+    softmax_avx(x, width);
 }
+
+crate::cpu::with_avx!(fn softmax_avx(x: &mut [f32], width: usize) = softmax_loop);
 
 #[inline(always)]
 fn softmax_loop(x: &mut [f32], width: usize) {

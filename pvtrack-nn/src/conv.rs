@@ -97,18 +97,25 @@ impl<'w> Conv3x3<'w> {
         let maps = Maps { h, w, wo };
         let (x, out) = (input.data(), out.data_mut());
         // With AVX where the CPU has it (the stem's 16 outputs are two registers, not four).
-        crate::cpu::with_avx(|| self.run(x, maps, out));
+        conv_avx(self, x, maps, out);
         Ok(())
     }
 
-    /// The convolution over maps checked by `forward`.
+    /// The convolution over maps checked by `forward`: for each output pixel, blocks of
+    /// [`CONV_BLOCK`] outputs summed in a local array that stays in registers over all the
+    /// taps (summed into the output row in memory, the stem ran at 4.5 GMAC/s); the last
+    /// `cout % CONV_BLOCK` outputs as before. Each output is its bias plus the taps in
+    /// (ky, kx, channel) order either way, so the same bits.
     #[inline(always)]
     fn run(&self, x: &[f32], maps: Maps, out: &mut [f32]) {
         let (cin, cout, s) = (self.in_channels, self.out_channels, self.stride);
         let Maps { h, w, wo } = maps;
+        let blocked = cout - cout % CONV_BLOCK;
         for (p, out_px) in out.chunks_exact_mut(cout).enumerate() {
             let (oy, ox) = (p / wo.max(1), p % wo.max(1));
-            out_px.copy_from_slice(self.bias);
+            // The in-bounds taps of this pixel: input offset and weight offset.
+            let mut taps = [(0usize, 0usize); 9];
+            let mut n = 0;
             for ky in 0..3 {
                 let Some(iy) = tap(oy, ky, s, h) else {
                     continue;
@@ -117,16 +124,44 @@ impl<'w> Conv3x3<'w> {
                     let Some(ix) = tap(ox, kx, s, w) else {
                         continue;
                     };
-                    let in_px = &x[(iy * w + ix) * cin..][..cin];
-                    let taps = &self.weight[(ky * 3 + kx) * cin * cout..][..cin * cout];
-                    for (&a, w_row) in in_px.iter().zip(taps.chunks_exact(cout)) {
-                        axpy(a, w_row, out_px);
+                    taps[n] = ((iy * w + ix) * cin, (ky * 3 + kx) * cin * cout);
+                    n += 1;
+                }
+            }
+            let taps = &taps[..n];
+            for o0 in (0..blocked).step_by(CONV_BLOCK) {
+                let mut acc: [f32; CONV_BLOCK] = core::array::from_fn(|j| self.bias[o0 + j]);
+                for &(xi, wi) in taps {
+                    let in_px = &x[xi..][..cin];
+                    let weights = &self.weight[wi + o0..];
+                    for (c, &a) in in_px.iter().enumerate() {
+                        let row = &weights[c * cout..][..CONV_BLOCK];
+                        for j in 0..CONV_BLOCK {
+                            acc[j] += a * row[j];
+                        }
+                    }
+                }
+                out_px[o0..o0 + CONV_BLOCK].copy_from_slice(&acc);
+            }
+            if blocked < cout {
+                let rest = &mut out_px[blocked..];
+                rest.copy_from_slice(&self.bias[blocked..]);
+                for &(xi, wi) in taps {
+                    let in_px = &x[xi..][..cin];
+                    let weights = &self.weight[wi..][..cin * cout];
+                    for (&a, w_row) in in_px.iter().zip(weights.chunks_exact(cout)) {
+                        axpy(a, &w_row[blocked..], rest);
                     }
                 }
             }
         }
     }
 }
+
+/// Outputs of a [`Conv3x3`] pixel summed together in registers (one AVX register).
+const CONV_BLOCK: usize = 16;
+
+crate::cpu::with_avx!(fn conv_avx(conv: &Conv3x3<'_>, x: &[f32], maps: Maps, out: &mut [f32]) = Conv3x3::run);
 
 /// Input height and width and output width of a checked convolution.
 #[derive(Clone, Copy)]

@@ -56,20 +56,31 @@ fn remembered(state: &AtomicU8, probe: impl FnOnce() -> bool) -> bool {
     }
 }
 
-/// Runs `f`, in a function compiled with AVX where the CPU has it, so that the
-/// `#[inline(always)]` loops `f` calls are vectorised eight wide instead of four.
-#[inline(always)]
-pub(crate) fn with_avx<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx() {
-        /// # Safety
-        /// The CPU must support AVX.
-        #[target_feature(enable = "avx")]
-        unsafe fn run<R>(f: impl FnOnce() -> R) -> R {
-            f()
+/// `fn $name(args) -> R` that calls `$kernel(args)`, an `#[inline(always)]` function, from a
+/// function compiled with AVX where the CPU has it, so that its loops are vectorised eight
+/// wide instead of four.
+///
+/// A named kernel, not a closure: a closure handed to a `#[target_feature]` function is not
+/// always inlined into it, and then runs without AVX; the 3×3 convolution's was not (its AVX
+/// wrapper was a lone jump to it), found by disassembling the bench.
+macro_rules! with_avx {
+    (fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $kernel:path) => {
+        fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                /// # Safety
+                /// The CPU must support AVX.
+                #[target_feature(enable = "avx")]
+                unsafe fn avx($($arg: $ty),*) $(-> $ret)? {
+                    $kernel($($arg),*)
+                }
+                if $crate::cpu::has_avx() {
+                    // SAFETY: the CPU supports AVX (just checked).
+                    return unsafe { avx($($arg),*) };
+                }
+            }
+            $kernel($($arg),*)
         }
-        // SAFETY: the CPU supports AVX (just checked).
-        return unsafe { run(f) };
-    }
-    f()
+    };
 }
+pub(crate) use with_avx;
