@@ -17,7 +17,7 @@ pub fn gelu(x: &mut [f32]) {
     gelu_avx(x);
 }
 
-crate::cpu::with_avx!(fn gelu_avx(x: &mut [f32]) = gelu_loop);
+crate::cpu::with_avx!(fn gelu_avx(x: &mut [f32]) = gelu_loop, avx512);
 
 #[inline(always)]
 fn gelu_loop(x: &mut [f32]) {
@@ -63,7 +63,7 @@ pub fn softmax_rows(x: &mut [f32], width: usize) {
     softmax_avx(x, width);
 }
 
-crate::cpu::with_avx!(fn softmax_avx(x: &mut [f32], width: usize) = softmax_loop);
+crate::cpu::with_avx!(fn softmax_avx(x: &mut [f32], width: usize) = softmax_loop, avx512);
 
 #[inline(always)]
 fn softmax_loop(x: &mut [f32], width: usize) {
@@ -137,6 +137,51 @@ mod tests {
         assert!((x[0] + x[1] + x[2] - 1.0).abs() < 1e-6);
         assert!(x[1] > x[0] && x[0] > x[2]);
         assert!((x[3] - 1.0 / 3.0).abs() < 1e-6);
+    }
+
+    /// The vector paths (AVX-512 or AVX here, whichever the CPU has) give the bits of the
+    /// kernels written one element at a time, as the Cortex-M7 runs them.
+    #[test]
+    fn dispatched_paths_give_the_scalar_bits() {
+        let mut x = [0.0f32; 16 * 37 + 5];
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = ((i * 7919) % 1000) as f32 * 0.02 - 10.0;
+        }
+        x[3] = f32::NAN;
+        x[40] = f32::INFINITY;
+        x[41] = f32::NEG_INFINITY;
+        x[42] = -0.0;
+        let scalar = |f: &dyn Fn(&mut [f32])| {
+            let mut y = x;
+            f(&mut y);
+            // Every NaN as one: which NaN an invalid operation yields is not part of the
+            // result (x86 vector and scalar code differ in its sign).
+            y.map(|v| {
+                if v.is_nan() {
+                    f32::NAN.to_bits()
+                } else {
+                    v.to_bits()
+                }
+            })
+        };
+        for width in [4, 16, 37, 64] {
+            let ours = scalar(&|y| softmax_rows(y, width));
+            let one_by_one = scalar(&|y| {
+                for row in y.chunks_exact_mut(width) {
+                    let max = row.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+                    row.iter_mut().for_each(|v| *v = exp(*v - max));
+                    let inv = 1.0 / sum(row);
+                    row.iter_mut().for_each(|v| *v *= inv);
+                }
+            });
+            assert_eq!(ours, one_by_one, "softmax rows of {width}");
+        }
+        let one_by_one = scalar(&|y| {
+            y.iter_mut().for_each(|v| {
+                *v = 0.5 * *v * (1.0 + erf(*v * core::f32::consts::FRAC_1_SQRT_2));
+            })
+        });
+        assert_eq!(scalar(&|y| gelu(y)), one_by_one, "gelu");
     }
 
     #[test]

@@ -58,16 +58,35 @@ fn remembered(state: &AtomicU8, probe: impl FnOnce() -> bool) -> bool {
 
 /// `fn $name(args) -> R` that calls `$kernel(args)`, an `#[inline(always)]` function, from a
 /// function compiled with AVX where the CPU has it, so that its loops are vectorised eight
-/// wide instead of four.
+/// wide instead of four; with `, avx512` after the kernel, from one compiled with AVX-512
+/// where the CPU has that, sixteen wide.
 ///
 /// A named kernel, not a closure: a closure handed to a `#[target_feature]` function is not
 /// always inlined into it, and then runs without AVX; the 3×3 convolution's was not (its AVX
 /// wrapper was a lone jump to it), found by disassembling the bench.
 macro_rules! with_avx {
     (fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $kernel:path) => {
+        $crate::cpu::with_avx!(@ $name($($arg: $ty),*) $(-> $ret)? = $kernel, {});
+    };
+    (fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $kernel:path, avx512) => {
+        $crate::cpu::with_avx!(@ $name($($arg: $ty),*) $(-> $ret)? = $kernel, {
+            /// # Safety
+            /// The CPU must support AVX-512 F and DQ.
+            #[target_feature(enable = "avx,avx2,avx512f,avx512dq")]
+            unsafe fn avx512($($arg: $ty),*) $(-> $ret)? {
+                $kernel($($arg),*)
+            }
+            if $crate::cpu::has_avx512() {
+                // SAFETY: the CPU supports AVX-512 (just checked).
+                return unsafe { avx512($($arg),*) };
+            }
+        });
+    };
+    (@ $name:ident($($arg:ident: $ty:ty),*) $(-> $ret:ty)? = $kernel:path, { $($wide:tt)* }) => {
         fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
+                $($wide)*
                 /// # Safety
                 /// The CPU must support AVX.
                 #[target_feature(enable = "avx")]
