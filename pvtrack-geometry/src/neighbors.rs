@@ -43,18 +43,31 @@ pub fn knn(
             false => Err(GeometryError::EmptyInput),
         };
     }
+    let bound = if points.len() >= SAMPLED_MIN_POINTS_PER_NEIGHBOUR * k {
+        sampled_bound(points, query, k)
+    } else {
+        f32::INFINITY
+    };
+    knn_bounded(points, query, bound, indices, distances)
+}
+
+/// [`knn`] for `k = indices.len() ≥ 1` and a finite query, trying `bound` first: a squared
+/// distance that the answer may lie within. It only saves work; when fewer than `k` points
+/// lie within it, every finite point is searched.
+fn knn_bounded(
+    points: &[Point],
+    query: &Point,
+    bound: f32,
+    indices: &mut [usize],
+    distances: &mut [f32],
+) -> Result<usize, GeometryError> {
+    let k = indices.len();
     let mut found = 0;
-    if points.len() >= SAMPLED_MIN_POINTS_PER_NEIGHBOUR * k {
-        found = nearest_within(
-            points,
-            query,
-            sampled_bound(points, query, k),
-            indices,
-            distances,
-        );
+    if bound < f32::INFINITY {
+        found = nearest_within(points, query, bound, indices, distances);
     }
     if found < k {
-        // No bound, or a sample that bounded too tightly: every finite point is a candidate.
+        // No bound, or one that bounded too tightly: every finite point is a candidate.
         found = nearest_within(points, query, f32::INFINITY, indices, distances);
     }
     if found == 0 {
@@ -298,6 +311,15 @@ pub fn idw3(centres: &[Point], point: &Point) -> Result<Idw3, GeometryError> {
     let mut indices = [0; IDW_NEIGHBOURS];
     let mut squared = [0.0; IDW_NEIGHBOURS];
     let found = knn(centres, point, &mut indices, &mut squared)?;
+    Ok(idw_weights(indices, squared, found))
+}
+
+/// The [`Idw3`] of the `found` nearest centres at squared distances `squared`.
+fn idw_weights(
+    indices: [usize; IDW_NEIGHBOURS],
+    squared: [f32; IDW_NEIGHBOURS],
+    found: usize,
+) -> Idw3 {
     let mut weights = [0.0; IDW_NEIGHBOURS];
     let mut total = 0.0;
     for (w, d2) in weights.iter_mut().zip(squared).take(found) {
@@ -313,7 +335,48 @@ pub fn idw3(centres: &[Point], point: &Point) -> Result<Idw3, GeometryError> {
         weights = [0.0; IDW_NEIGHBOURS];
         weights[0] = 1.0;
     }
-    Ok(Idw3 { indices, weights })
+    Idw3 { indices, weights }
+}
+
+/// [`idw3`] for a run of points, each searched first within a bound taken from the point
+/// before: its third-nearest centre, plus how far this point is from it (the triangle
+/// inequality), holds at least three centres. The same answers as [`idw3`] point by point.
+///
+/// Why: a cloud in scan order puts each point beside the one before, so the bound is tight
+/// and few centres are sorted in, where [`idw3`]'s bound from a sample of the centres let in
+/// about eight per point.
+#[derive(Clone, Copy, Debug)]
+pub struct Idw3Walk<'c> {
+    centres: &'c [Point],
+    /// The last point answered and its third-nearest squared distance.
+    last: Option<(Point, f32)>,
+}
+
+impl<'c> Idw3Walk<'c> {
+    /// A walk over `centres`, with no point answered yet.
+    pub fn new(centres: &'c [Point]) -> Self {
+        Self {
+            centres,
+            last: None,
+        }
+    }
+
+    /// [`idw3`]`(centres, point)`.
+    pub fn next(&mut self, point: &Point) -> Result<Idw3, GeometryError> {
+        let mut indices = [0; IDW_NEIGHBOURS];
+        let mut squared = [0.0; IDW_NEIGHBOURS];
+        let found = match self.last {
+            Some((last, last_d2)) if point.is_finite() => {
+                // Widened by a part in 10⁵ for rounding; too tight only costs a second search.
+                let reach = libm::sqrtf(last_d2) + libm::sqrtf(point.distance_squared(&last));
+                let bound = reach * reach * (1.0 + 1e-5);
+                knn_bounded(self.centres, point, bound, &mut indices, &mut squared)?
+            }
+            _ => knn(self.centres, point, &mut indices, &mut squared)?,
+        };
+        self.last = Some((*point, squared[IDW_NEIGHBOURS - 1]));
+        Ok(idw_weights(indices, squared, found))
+    }
 }
 
 /// Interpolates one point's feature vector: `out = Σ_j w_j · features[j]`,

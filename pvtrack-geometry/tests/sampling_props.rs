@@ -6,7 +6,7 @@ mod common;
 use common::{any_point, cloud_with_junk};
 use proptest::prelude::*;
 use pvtrack_geometry::crop::resample;
-use pvtrack_geometry::neighbors::{ball_query, idw3, interpolate_features, knn};
+use pvtrack_geometry::neighbors::{ball_query, idw3, interpolate_features, knn, Idw3Walk};
 use pvtrack_geometry::sampling::{farthest_point_sample, Sampled};
 use pvtrack_geometry::{GeometryError, Point};
 
@@ -84,6 +84,29 @@ proptest! {
             cloud[at].x = bad;
         }
         knn_is_brute_force(&cloud, &query, k)?;
+    }
+
+    /// A walk over points in scan order (small steps, a few far jumps, repeats, junk that
+    /// must fail) answers exactly what `idw3` answers for each point alone.
+    #[test]
+    fn idw3_walk_equals_idw3_point_by_point(
+        centres in cloud_with_junk(70),
+        steps in prop::collection::vec((-0.3f32..0.3, -0.3f32..0.3, -0.1f32..0.1, 0u8..20), 1..150),
+    ) {
+        let mut walk = Idw3Walk::new(&centres);
+        let mut at = Point::new(0.0, 0.0, 0.0, 0.0);
+        for &(dx, dy, dz, kind) in &steps {
+            let point = match kind {
+                0 => Point::new(f32::NAN, at.y, at.z, 0.0),
+                1 => Point::new(-at.x * 9.0, 15.0, at.z, 0.0),
+                2 => at,
+                _ => Point::new(at.x + dx, at.y + dy, at.z + dz, 0.0),
+            };
+            if point.is_finite() {
+                at = point;
+            }
+            prop_assert_eq!(walk.next(&point), idw3(&centres, &point));
+        }
     }
 
     /// Many equal distances (a few distinct points, repeated): ties go to the lower index, in

@@ -110,6 +110,7 @@ fn row_max(x: &[f32]) -> f32 {
 }
 
 /// `Σ x` over [`LANES`] accumulators, in the same fixed order as the dot products.
+#[inline(always)]
 pub(crate) fn sum(x: &[f32]) -> f32 {
     let mut acc = [0.0f32; LANES];
     let chunks = x.chunks_exact(LANES);

@@ -9,7 +9,7 @@
 //! F^v is zero and the learned `fusion.no_image` is added to χ^v(0). The anchor of a cell is the
 //! mean of its points (used by the HPN).
 
-use pvtrack_geometry::neighbors::idw3;
+use pvtrack_geometry::neighbors::Idw3Walk;
 use pvtrack_geometry::Point;
 use pvtrack_nn::{relu, Bump, Linear, Shape, Tensor, TensorMut};
 
@@ -69,6 +69,8 @@ impl<'w> Fusion<'w> {
         counts.fill(0.0);
         anchors.fill(0.0);
 
+        // The points come in scan order: each one's centres are searched near the last one's.
+        let mut idw = Idw3Walk::new(input.centres);
         for (p, &cell) in input.points.iter().zip(input.cells) {
             let cell = cell as usize;
             if cell == NO_CELL as usize || cell >= m || !p.is_finite() {
@@ -80,7 +82,7 @@ impl<'w> Fusion<'w> {
             anchor[1] += p.y;
             anchor[2] += p.z;
             if let Some(features) = input.features {
-                let w = idw3(input.centres, p)?;
+                let w = idw.next(p)?;
                 let sum = &mut sums[cell * POINT_CHANNELS..(cell + 1) * POINT_CHANNELS];
                 for (&j, &wj) in w.indices.iter().zip(&w.weights) {
                     let row = features
