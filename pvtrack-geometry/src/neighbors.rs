@@ -158,7 +158,7 @@ fn nearest_within(
         let Ok(chunk) = <&[Point; CHUNK]>::try_from(chunk) else {
             continue;
         };
-        let (d, mut within) = chunk_distances(chunk, query, limit);
+        let (d, mut within) = chunk_distances_within(chunk, query, limit);
         while within != 0 {
             let j = within.trailing_zeros() as usize;
             within &= within - 1;
@@ -179,13 +179,23 @@ fn nearest_within(
 }
 
 /// Points per [`chunk_distances`] call.
-const CHUNK: usize = 8;
+pub(crate) const CHUNK: usize = 8;
 
-/// The squared distances of a chunk of points to `query` and the bit mask of those at most
-/// `limit` (bit `j` for point `j`; NaN is never within).
+/// The squared distances of a chunk of points to `query`.
 #[cfg(not(target_arch = "x86_64"))]
-fn chunk_distances(chunk: &[Point; CHUNK], query: &Point, limit: f32) -> ([f32; CHUNK], u32) {
-    let d: [f32; CHUNK] = core::array::from_fn(|j| chunk[j].distance_squared(query));
+pub(crate) fn chunk_distances(chunk: &[Point; CHUNK], query: &Point) -> [f32; CHUNK] {
+    core::array::from_fn(|j| chunk[j].distance_squared(query))
+}
+
+/// [`chunk_distances`] and the bit mask of those at most `limit` (bit `j` for point `j`; NaN
+/// is never within).
+#[cfg(not(target_arch = "x86_64"))]
+fn chunk_distances_within(
+    chunk: &[Point; CHUNK],
+    query: &Point,
+    limit: f32,
+) -> ([f32; CHUNK], u32) {
+    let d = chunk_distances(chunk, query);
     let mut within = 0u32;
     for (j, dj) in d.iter().enumerate() {
         within |= u32::from(*dj <= limit) << j;
@@ -193,43 +203,87 @@ fn chunk_distances(chunk: &[Point; CHUNK], query: &Point, limit: f32) -> ([f32; 
     (d, within)
 }
 
-/// [`chunk_distances`] with SSE: four points are transposed into x, y and z lanes and the
-/// mask is one `movmskps`, where the compiler built it bit by bit from scalar compares (the
-/// chunk loop was half of `knn`'s time, perf). The same subtractions, products and sums in
-/// the same order as [`Point::distance_squared`], so the same bits.
+/// [`chunk_distances`] with SSE.
 #[cfg(target_arch = "x86_64")]
-fn chunk_distances(chunk: &[Point; CHUNK], query: &Point, limit: f32) -> ([f32; CHUNK], u32) {
+pub(crate) fn chunk_distances(chunk: &[Point; CHUNK], query: &Point) -> [f32; CHUNK] {
+    use core::arch::x86_64::{_mm_loadu_ps, _mm_storeu_ps};
+    let mut d = [0.0f32; CHUNK];
+    // SAFETY: SSE2 is part of x86-64; `Point` is `repr(C)` of four `f32`, so the load reads
+    // the query; each store writes four floats of `d` at 0 or 4.
+    unsafe {
+        let q = _mm_loadu_ps(core::ptr::from_ref(query).cast());
+        for half in 0..CHUNK / 4 {
+            let sum = four_distances(&chunk[4 * half..4 * half + 4], q);
+            _mm_storeu_ps(d.as_mut_ptr().add(4 * half), sum);
+        }
+    }
+    d
+}
+
+/// [`chunk_distances_within`] with SSE: the mask is a compare and a `movmskps` per four, where
+/// the compiler built it bit by bit from scalar compares (the chunk loop was half of `knn`'s
+/// time, perf).
+#[cfg(target_arch = "x86_64")]
+fn chunk_distances_within(
+    chunk: &[Point; CHUNK],
+    query: &Point,
+    limit: f32,
+) -> ([f32; CHUNK], u32) {
     use core::arch::x86_64::{
-        _mm_add_ps, _mm_cmple_ps, _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_movemask_ps,
-        _mm_mul_ps, _mm_set1_ps, _mm_storeu_ps, _mm_sub_ps, _mm_unpackhi_ps, _mm_unpacklo_ps,
+        _mm_cmple_ps, _mm_loadu_ps, _mm_movemask_ps, _mm_set1_ps, _mm_storeu_ps,
     };
     let mut d = [0.0f32; CHUNK];
     let mut within = 0u32;
-    let at = |p: &Point| core::ptr::from_ref(p).cast::<f32>();
-    // SAFETY: SSE2 is part of x86-64. `Point` is `repr(C)` of four `f32`, so each load reads
-    // exactly one point (of `chunk` or the query); each store writes four floats of `d` at
-    // 0 or 4.
+    // SAFETY: as in `chunk_distances`.
     unsafe {
-        let q = _mm_loadu_ps(at(query));
+        let q = _mm_loadu_ps(core::ptr::from_ref(query).cast());
         let limit = _mm_set1_ps(limit);
         for half in 0..CHUNK / 4 {
-            let [a, b, c, e] =
-                core::array::from_fn(|j| _mm_sub_ps(_mm_loadu_ps(at(&chunk[4 * half + j])), q));
-            // (ax bx ay by), (cx ex cy ey), (az bz ai bi), (cz ez ci ei)
-            let (ab_xy, ce_xy) = (_mm_unpacklo_ps(a, b), _mm_unpacklo_ps(c, e));
-            let (ab_zi, ce_zi) = (_mm_unpackhi_ps(a, b), _mm_unpackhi_ps(c, e));
-            let x = _mm_movelh_ps(ab_xy, ce_xy);
-            let y = _mm_movehl_ps(ce_xy, ab_xy);
-            let z = _mm_movelh_ps(ab_zi, ce_zi);
-            let sum = _mm_add_ps(
-                _mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)),
-                _mm_mul_ps(z, z),
-            );
+            let sum = four_distances(&chunk[4 * half..4 * half + 4], q);
             _mm_storeu_ps(d.as_mut_ptr().add(4 * half), sum);
             within |= (_mm_movemask_ps(_mm_cmple_ps(sum, limit)) as u32) << (4 * half);
         }
     }
     (d, within)
+}
+
+/// The squared distances of four points to the query in `q`: the points are transposed into
+/// x, y and z lanes (the compiler gathered each coordinate with a scalar load), then the same
+/// subtractions, products and sums in the same order as [`Point::distance_squared`], so the
+/// same bits.
+///
+/// # Safety
+/// `points` holds at least four points (SSE2 is part of x86-64).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn four_distances(
+    points: &[Point],
+    q: core::arch::x86_64::__m128,
+) -> core::arch::x86_64::__m128 {
+    use core::arch::x86_64::{
+        _mm_add_ps, _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_mul_ps, _mm_sub_ps,
+        _mm_unpackhi_ps, _mm_unpacklo_ps,
+    };
+    // SAFETY: each load reads one `repr(C)` point of four floats, of the four the caller
+    // promises.
+    unsafe {
+        let [a, b, c, e] = core::array::from_fn(|j| {
+            _mm_sub_ps(
+                _mm_loadu_ps(core::ptr::from_ref(points.get_unchecked(j)).cast()),
+                q,
+            )
+        });
+        // (ax bx ay by), (cx ex cy ey), (az bz ai bi), (cz ez ci ei)
+        let (ab_xy, ce_xy) = (_mm_unpacklo_ps(a, b), _mm_unpacklo_ps(c, e));
+        let (ab_zi, ce_zi) = (_mm_unpackhi_ps(a, b), _mm_unpackhi_ps(c, e));
+        let x = _mm_movelh_ps(ab_xy, ce_xy);
+        let y = _mm_movehl_ps(ce_xy, ab_xy);
+        let z = _mm_movelh_ps(ab_zi, ce_zi);
+        _mm_add_ps(
+            _mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)),
+            _mm_mul_ps(z, z),
+        )
+    }
 }
 
 /// Puts `(d, i)` into the sorted `distances[..=last]` / `indices[..=last]`, shifting the larger

@@ -1,5 +1,6 @@
 //! Farthest point sampling (FPS) into a fixed-size index output.
 
+use crate::neighbors::{chunk_distances, CHUNK};
 use crate::{GeometryError, Point};
 
 /// How [`farthest_point_sample`] filled its output.
@@ -17,22 +18,80 @@ pub enum Sampled {
     },
 }
 
-/// The largest of `x` (−∞ for none; `x` holds no NaN), over eight running maxima kept by a
-/// plain select so the loop compiles to vector maxima.
-fn largest(x: &[f32]) -> f32 {
-    const LANES: usize = 8;
-    let mut lanes = [f32::NEG_INFINITY; LANES];
-    let chunks = x.chunks_exact(LANES);
-    let mut max = f32::NEG_INFINITY;
-    for &v in chunks.remainder() {
-        max = if v > max { v } else { max };
-    }
-    for c in chunks {
-        for j in 0..LANES {
-            lanes[j] = if c[j] > lanes[j] { c[j] } else { lanes[j] };
+/// `d[i] = min(d[i], |points[i] − last|²)` (NaN, a non-finite point, and −∞, excluded, both
+/// keep `d[i]`), answering the largest `d[i]` afterwards (−∞ for none).
+///
+/// Eight points at a time through the neighbour search's SSE distances, where the compiler
+/// gathered each coordinate with a scalar load (perf: 60 % of FPS), and eight running maxima
+/// kept by a plain select so they compile to vector maxima; the maximum cannot depend on the
+/// order, as `d` holds no NaN.
+fn lower_to(d: &mut [f32], points: &[Point], last: &Point) -> f32 {
+    let n = d.len().min(points.len());
+    // Point by point on other targets: the chunked form cost the Cortex-M7 0.5 % more
+    // instructions per update.
+    let chunked = if cfg!(target_arch = "x86_64") {
+        n - n % CHUNK
+    } else {
+        0
+    };
+    let (d_chunks, d_tail) = d[..n].split_at_mut(chunked);
+    let (p_chunks, p_tail) = points[..n].split_at(chunked);
+    let (d_chunks, p_chunks) = (
+        d_chunks.as_chunks_mut::<CHUNK>().0,
+        p_chunks.as_chunks::<CHUNK>().0,
+    );
+    let mut lanes = [f32::NEG_INFINITY; CHUNK];
+    for (d, p) in d_chunks.iter_mut().zip(p_chunks) {
+        let to_last = chunk_distances(p, last);
+        for j in 0..CHUNK {
+            d[j] = if to_last[j] < d[j] { to_last[j] } else { d[j] };
+            lanes[j] = if d[j] > lanes[j] { d[j] } else { lanes[j] };
         }
     }
+    let mut max = f32::NEG_INFINITY;
+    for (d, p) in d_tail.iter_mut().zip(p_tail) {
+        let to_last = p.distance_squared(last);
+        *d = if to_last < *d { to_last } else { *d };
+        max = if *d > max { *d } else { max };
+    }
     lanes.iter().fold(max, |m, &v| if v > m { v } else { m })
+}
+
+/// Where `value` first is in `x`, eight at a time by one compare and bit mask (a scalar
+/// search was a fifth of FPS).
+fn first_equal(x: &[f32], value: f32) -> Option<usize> {
+    let (chunks, tail) = x.as_chunks::<CHUNK>();
+    for (c, chunk) in chunks.iter().enumerate() {
+        let mask = equal_mask(chunk, value);
+        if mask != 0 {
+            return Some(c * CHUNK + mask.trailing_zeros() as usize);
+        }
+    }
+    let start = chunks.len() * CHUNK;
+    tail.iter().position(|&v| v == value).map(|j| start + j)
+}
+
+/// Bit `j` set where `chunk[j] == value`.
+#[cfg(not(target_arch = "x86_64"))]
+fn equal_mask(chunk: &[f32; CHUNK], value: f32) -> u32 {
+    let mut mask = 0;
+    for (j, &v) in chunk.iter().enumerate() {
+        mask |= u32::from(v == value) << j;
+    }
+    mask
+}
+
+/// [`equal_mask`] with SSE: two compares and two `movmskps`.
+#[cfg(target_arch = "x86_64")]
+fn equal_mask(chunk: &[f32; CHUNK], value: f32) -> u32 {
+    use core::arch::x86_64::{_mm_cmpeq_ps, _mm_loadu_ps, _mm_movemask_ps, _mm_set1_ps};
+    // SAFETY: SSE2 is part of x86-64; the loads read floats 0..4 and 4..8 of the chunk.
+    unsafe {
+        let v = _mm_set1_ps(value);
+        let low = _mm_movemask_ps(_mm_cmpeq_ps(_mm_loadu_ps(chunk.as_ptr()), v)) as u32;
+        let high = _mm_movemask_ps(_mm_cmpeq_ps(_mm_loadu_ps(chunk.as_ptr().add(4)), v)) as u32;
+        low | high << 4
+    }
 }
 
 /// Picks `out.len()` indices of `points` by farthest point sampling: each
@@ -86,19 +145,11 @@ pub fn farthest_point_sample(
     scratch[first] = f32::NEG_INFINITY;
     let mut last = points[first];
     for slot in out.iter_mut().take(picks).skip(1) {
-        // Three passes that each vectorise (one fused pass with its running index did not):
-        // lower the distances, find the largest, find where it first is.
-        for (d, p) in scratch.iter_mut().zip(points) {
-            // NaN (non-finite point) and −∞ (excluded) both fail this test.
-            let to_last = p.distance_squared(&last);
-            *d = if to_last < *d { to_last } else { *d };
-        }
-        let best_distance = largest(scratch);
+        // Two passes that each vectorise (one fused pass with its running index did not):
+        // lower the distances and find the largest, then find where it first is.
+        let best_distance = lower_to(scratch, points, &last);
         let best = if best_distance > f32::NEG_INFINITY {
-            scratch
-                .iter()
-                .position(|&d| d == best_distance)
-                .unwrap_or(0)
+            first_equal(scratch, best_distance).unwrap_or(0)
         } else {
             0
         };
