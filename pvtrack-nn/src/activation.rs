@@ -104,9 +104,16 @@ fn row_max(x: &[f32]) -> f32 {
             acc[j] = acc[j].max(c[j]);
         }
     }
-    acc.into_iter()
-        .chain(tail.iter().copied())
-        .fold(f32::NEG_INFINITY, f32::max)
+    // Halving, so the lanes fold in four vector steps rather than a chain of sixteen (for a
+    // row of sixteen, the chain cost more than the row's exponentials).
+    let mut width = LANES;
+    while width > 1 {
+        width /= 2;
+        for j in 0..width {
+            acc[j] = acc[j].max(acc[j + width]);
+        }
+    }
+    tail.iter().fold(acc[0], |m, &v| m.max(v))
 }
 
 /// `Σ x` over [`LANES`] accumulators, in the same fixed order as the dot products.
