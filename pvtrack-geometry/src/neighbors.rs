@@ -92,14 +92,14 @@ const SAMPLE_RANK_DIVISOR: usize = 3;
 /// The rank is capped here (the sample's distances are kept in a fixed array).
 const MAX_SAMPLE_RANK: usize = 8;
 
-/// A squared distance that about `2k` points of the cloud lie within: a rank of the distances
-/// of every [`SAMPLE_STRIDE`]-th point. +∞ when the sample is too small to say.
+/// A squared distance that about `(k / 3 + 1) · 8` points of the cloud lie within: a rank of
+/// the distances of every [`SAMPLE_STRIDE`]-th point. +∞ when the sample is too small to say.
 ///
 /// Why: filling the list from the points in input order sorts in every point nearer than
 /// those before it, and the tracker's clouds come in scan order, so the nearest approach ring
 /// by ring and most of the cost was such insertions. Only points within the bound are
 /// sorted in now; the bound decides nothing, because [`nearest_within`] finding fewer than
-/// `k` points within it makes [`knn`] search again without one.
+/// `k` points within it makes [`knn_bounded`] search again without one.
 fn sampled_bound(points: &[Point], query: &Point, k: usize) -> f32 {
     let rank = (k / SAMPLE_RANK_DIVISOR + 1).min(MAX_SAMPLE_RANK);
     let mut smallest = [f32::INFINITY; MAX_SAMPLE_RANK];
