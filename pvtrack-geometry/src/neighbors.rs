@@ -152,12 +152,8 @@ fn nearest_within(
     // Distances eight at a time with no branch (the loop vectorises); a non-finite point's
     // distance is NaN or +∞, so it fails the compare or the finiteness check. Only the points
     // within the limit as it was are visited (bit by bit, not a branch per point).
-    let mut chunks = points.chunks_exact(CHUNK);
-    for (c, chunk) in chunks.by_ref().enumerate() {
-        // A fixed-size chunk: the distances and the compare unroll without bounds checks.
-        let Ok(chunk) = <&[Point; CHUNK]>::try_from(chunk) else {
-            continue;
-        };
+    let (chunks, tail) = points.as_chunks::<CHUNK>();
+    for (c, chunk) in chunks.iter().enumerate() {
         let (d, mut within) = chunk_distances_within(chunk, query, limit);
         while within != 0 {
             let j = within.trailing_zeros() as usize;
@@ -165,12 +161,12 @@ fn nearest_within(
             consider(d[j], &chunk[j], c * CHUNK + j, &mut found, &mut limit);
         }
     }
-    let tail = points.len() - chunks.remainder().len();
-    for (j, p) in chunks.remainder().iter().enumerate() {
+    let start = chunks.len() * CHUNK;
+    for (j, p) in tail.iter().enumerate() {
         consider(
             p.distance_squared(query),
             p,
-            tail + j,
+            start + j,
             &mut found,
             &mut limit,
         );

@@ -158,7 +158,7 @@ impl<'w> Conv3x3<'w> {
     }
 }
 
-/// Outputs of a [`Conv3x3`] pixel summed together in registers (one AVX register).
+/// Outputs of a [`Conv3x3`] pixel summed together in registers (two AVX registers).
 const CONV_BLOCK: usize = 16;
 
 crate::cpu::with_avx!(fn conv_avx(conv: &Conv3x3<'_>, x: &[f32], maps: Maps, out: &mut [f32]) = Conv3x3::run);
