@@ -1,7 +1,7 @@
 //! Opens arbitrary bytes as a weights container: never a panic, and whatever opens must give
-//! back every tensor it lists (in place or copied) without reading out of bounds. Each input is
-//! tried twice: as it is, and with a correct CRC patched in, so mutations reach the header and
-//! table checks behind the CRC.
+//! back every tensor it lists (in place, f32 or int8, or copied) without reading out of bounds.
+//! Each input is tried twice: as it is, and with a correct CRC patched in, so mutations reach
+//! the header and table checks behind the CRC.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -25,6 +25,10 @@ fn exercise(bytes: &[u8]) {
         let shape: Shape = entry.shape();
         if let Ok(t) = weights.tensor(entry.name, shape) {
             assert_eq!(t.data().len(), shape.checked_len().unwrap_or(0));
+        }
+        if let Ok(m) = weights.quantized(entry.name, shape) {
+            assert_eq!(m.values().len(), shape.checked_len().unwrap_or(0));
+            assert_eq!(m.scales().len(), shape.dims()[0]);
         }
         let _ = weights.copy_tensor(entry.name, shape, &mut buf);
     }

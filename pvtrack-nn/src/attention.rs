@@ -13,6 +13,7 @@ use crate::activation::{gelu, relu, softmax_rows};
 use crate::error::{expect_dim, NnError};
 use crate::linear::{axpy, linear_rows, Linear};
 use crate::norm::{l2_normalize_rows, LayerNorm};
+use crate::quant::WeightRows;
 use crate::tensor::{dims_of, Tensor, TensorMut};
 
 /// The projections of one offset-attention layer.
@@ -168,7 +169,7 @@ impl<'w> OffsetAttention<'w> {
             let cols = h * head_dim..(h + 1) * head_dim;
             gather_columns(projected_q, c, cols.clone(), head_q);
             gather_columns(projected_k, c, cols.clone(), head_k);
-            linear_rows(head_k, None, head_q, head_dim, scores, m);
+            linear_rows(WeightRows::F32(head_k), None, head_q, head_dim, scores, m);
             for s in scores.iter_mut() {
                 *s *= self.inv_temperature;
             }
@@ -182,7 +183,14 @@ impl<'w> OffsetAttention<'w> {
                     head_v_t[d * m + j] = v;
                 }
             }
-            linear_rows(head_v_t, None, scores, m, head_out, head_dim);
+            linear_rows(
+                WeightRows::F32(head_v_t),
+                None,
+                scores,
+                m,
+                head_out,
+                head_dim,
+            );
             if head_dim > 0 {
                 for (out_row, head_row) in
                     out.chunks_exact_mut(c).zip(head_out.chunks_exact(head_dim))

@@ -15,6 +15,11 @@
 //! a row (`pvtrack bench`: network 1.81–1.85 → 1.72–1.77 ms in alternating runs); without AVX,
 //! 4 rows × two SSE registers. All multiply then add (never a fused multiply-add), so every sum
 //! is bit-identical on every path and to the Cortex-M7's.
+//!
+//! Int8 weights ([`WeightRows::I8`]) are dequantized as they are packed, so the tile kernels
+//! only ever see `f32` and an int8 layer costs one conversion per weight per call.
+
+use crate::quant::{pack_panel_i8, WeightRows};
 
 /// Input rows per tile on the SSE and scalar paths.
 const TILE_ROWS: usize = 4;
@@ -22,9 +27,9 @@ const TILE_ROWS: usize = 4;
 #[cfg(target_arch = "x86_64")]
 const AVX_TILE_ROWS: usize = 8;
 /// Outputs per tile (two SSE registers or one AVX register per row).
-const TILE_COLS: usize = 8;
+pub(crate) const TILE_COLS: usize = 8;
 /// Inputs per packed panel (the panel is `TILE_COLS · PANEL_DEPTH` floats, 2 KiB, on the stack).
-const PANEL_DEPTH: usize = 64;
+pub(crate) const PANEL_DEPTH: usize = 64;
 
 type Tile<const R: usize> = [[f32; TILE_COLS]; R];
 
@@ -72,7 +77,7 @@ unsafe fn tile_kernel_avx(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 unsafe fn linear_avx(
-    weight: &[f32],
+    weight: WeightRows<'_>,
     bias: Option<&[f32]>,
     input: &[f32],
     in_f: usize,
@@ -91,7 +96,7 @@ unsafe fn linear_avx(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx512f,avx512dq")]
 unsafe fn linear_avx512(
-    weight: &[f32],
+    weight: WeightRows<'_>,
     bias: Option<&[f32]>,
     input: &[f32],
     in_f: usize,
@@ -115,7 +120,7 @@ unsafe fn linear_avx512(
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn with_avx_kernels(
-    weight: &[f32],
+    weight: WeightRows<'_>,
     bias: Option<&[f32]>,
     input: &[f32],
     in_f: usize,
@@ -319,11 +324,11 @@ fn tile_kernel(acc: &mut Tile<TILE_ROWS>, x: [&[f32]; TILE_ROWS], panel: &[f32],
     }
 }
 
-/// See the module doc; the caller guarantees `in_f > 0`, `out_f > 0`, `weight.len() ==
-/// out_f * in_f`, `bias` (if any) has `out_f` values, and `input`/`output` hold the same
-/// number of rows.
+/// See the module doc; the caller guarantees `in_f > 0`, `out_f > 0`, `weight` holds
+/// `out_f * in_f` values (and, int8, `out_f` scales), `bias` (if any) has `out_f` values, and
+/// `input`/`output` hold the same number of rows.
 pub(crate) fn linear_tiled(
-    weight: &[f32],
+    weight: WeightRows<'_>,
     bias: Option<&[f32]>,
     input: &[f32],
     in_f: usize,
@@ -364,7 +369,7 @@ const NO_WIDE: Option<WideKernel> = None;
 /// The packing and tiling loops around `kernel`, `R` rows a tile.
 #[inline(always)]
 fn linear_with<const R: usize>(
-    weight: &[f32],
+    weight: WeightRows<'_>,
     bias: Option<&[f32]>,
     input: &[f32],
     in_f: usize,
@@ -499,13 +504,20 @@ fn ragged_tile<const R: usize>(
 #[inline(always)]
 fn pack_panel(
     panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
-    weight: &[f32],
+    weight: WeightRows<'_>,
     in_f: usize,
     o0: usize,
     cols: usize,
     k0: usize,
     depth: usize,
 ) {
+    let weight = match weight {
+        WeightRows::F32(weight) => weight,
+        WeightRows::I8 { values, scales } => {
+            pack_panel_i8(panel, values, scales, in_f, o0, cols, k0, depth);
+            return;
+        }
+    };
     let panel = &mut panel[..depth * TILE_COLS];
     if cols == TILE_COLS {
         // A full tile: eight weight rows read side by side, no clamp or mask per element.
@@ -530,8 +542,15 @@ fn pack_panel(
 }
 
 /// A panel packer: [`pack_panel`] or, with AVX, [`pack_panel_avx`] (unsafe: it needs AVX).
-type PackPanel =
-    unsafe fn(&mut [f32; TILE_COLS * PANEL_DEPTH], &[f32], usize, usize, usize, usize, usize);
+type PackPanel = unsafe fn(
+    &mut [f32; TILE_COLS * PANEL_DEPTH],
+    WeightRows<'_>,
+    usize,
+    usize,
+    usize,
+    usize,
+    usize,
+);
 
 /// [`pack_panel`] for AVX: full tiles are packed eight inputs at a time by an 8×8 register
 /// transpose (eight row loads, 24 shuffles, eight stores) instead of 64 scalar moves; the
@@ -543,7 +562,7 @@ type PackPanel =
 #[target_feature(enable = "avx")]
 unsafe fn pack_panel_avx(
     panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
-    weight: &[f32],
+    weight: WeightRows<'_>,
     in_f: usize,
     o0: usize,
     cols: usize,
@@ -554,10 +573,14 @@ unsafe fn pack_panel_avx(
         _mm256_loadu_ps, _mm256_permute2f128_ps, _mm256_shuffle_ps, _mm256_storeu_ps,
         _mm256_unpackhi_ps, _mm256_unpacklo_ps,
     };
-    if cols != TILE_COLS {
-        pack_panel(panel, weight, in_f, o0, cols, k0, depth);
-        return;
-    }
+    let weight = match weight {
+        WeightRows::F32(weight) if cols == TILE_COLS => weight,
+        // Int8 rows are converted element by element, ragged tiles clamped: the scalar packer.
+        _ => {
+            pack_panel(panel, weight, in_f, o0, cols, k0, depth);
+            return;
+        }
+    };
     let rows: [&[f32]; TILE_COLS] =
         core::array::from_fn(|j| &weight[(o0 + j) * in_f + k0..][..depth]);
     let blocks = depth / 8;
@@ -623,7 +646,8 @@ mod tests {
     }
 
     /// Every path sums in the same order: the AVX-512 and AVX tiles equal the SSE/scalar tiles
-    /// bit for bit (ragged rows and columns, more than one panel, with and without bias).
+    /// bit for bit (ragged rows and columns, more than one panel, with and without bias), and
+    /// int8 weights give the bits of their dequantized floats.
     #[test]
     fn every_path_gives_the_same_bits() {
         for &(rows, in_f, out_f) in &[
@@ -642,39 +666,72 @@ mod tests {
                 &bias[..out_f],
                 &input[..rows * in_f],
             );
-            for bias in [Some(b), None] {
-                let mut reference = [0.0f32; 4096];
-                let mut scalar = [0.0f32; 4096];
-                let n = rows * out_f;
-                linear_with::<TILE_ROWS>(
-                    w,
-                    bias,
-                    x,
-                    in_f,
-                    &mut scalar[..n],
-                    out_f,
-                    (tile_kernel, NO_FULL, NO_WIDE, pack_panel as PackPanel),
-                );
-                linear_tiled(w, bias, x, in_f, &mut reference[..n], out_f);
-                // The AVX path by itself too, where the dispatch above took AVX-512.
-                #[cfg(target_arch = "x86_64")]
-                let mut avx = [0.0f32; 4096];
-                #[cfg(target_arch = "x86_64")]
-                if crate::cpu::has_avx() {
-                    // SAFETY: the CPU supports AVX (just checked).
-                    unsafe { linear_avx(w, bias, x, in_f, &mut avx[..n], out_f) };
-                    assert_eq!(avx[..n], reference[..n]);
+            let mut codes = [0i8; 4096];
+            let mut scales = [0.0f32; 64];
+            let mut dequantized = [0.0f32; 4096];
+            for (o, scale) in scales.iter_mut().enumerate().take(out_f) {
+                let row = o * in_f..(o + 1) * in_f;
+                *scale =
+                    crate::quant::quantize_row(&w[row.clone()], &mut codes[row.clone()]).unwrap();
+                for i in row {
+                    dequantized[i] = crate::quant::dequantize(codes[i], *scale);
                 }
-                for r in 0..rows {
-                    for o in 0..out_f {
-                        let mut sum = bias.map_or(0.0, |b| b[o]);
-                        for i in 0..in_f {
-                            sum += x[r * in_f + i] * w[o * in_f + i];
-                        }
-                        assert_eq!(sum.to_bits(), reference[r * out_f + o].to_bits());
-                        assert_eq!(sum.to_bits(), scalar[r * out_f + o].to_bits());
-                    }
+            }
+            let int8 = WeightRows::I8 {
+                values: &codes[..out_f * in_f],
+                scales: &scales[..out_f],
+            };
+            for (weights, w) in [
+                (WeightRows::F32(w), w),
+                (int8, &dequantized[..out_f * in_f]),
+            ] {
+                for bias in [Some(b), None] {
+                    check_paths(weights, w, bias, x, rows, in_f, out_f);
                 }
+            }
+        }
+    }
+
+    /// Every path over `weights` against a plain loop over `w` (their float values).
+    fn check_paths(
+        weights: WeightRows<'_>,
+        w: &[f32],
+        bias: Option<&[f32]>,
+        x: &[f32],
+        rows: usize,
+        in_f: usize,
+        out_f: usize,
+    ) {
+        let mut reference = [0.0f32; 4096];
+        let mut scalar = [0.0f32; 4096];
+        let n = rows * out_f;
+        linear_with::<TILE_ROWS>(
+            weights,
+            bias,
+            x,
+            in_f,
+            &mut scalar[..n],
+            out_f,
+            (tile_kernel, NO_FULL, NO_WIDE, pack_panel as PackPanel),
+        );
+        linear_tiled(weights, bias, x, in_f, &mut reference[..n], out_f);
+        // The AVX path by itself too, where the dispatch above took AVX-512.
+        #[cfg(target_arch = "x86_64")]
+        let mut avx = [0.0f32; 4096];
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_avx() {
+            // SAFETY: the CPU supports AVX (just checked).
+            unsafe { linear_avx(weights, bias, x, in_f, &mut avx[..n], out_f) };
+            assert_eq!(avx[..n], reference[..n]);
+        }
+        for r in 0..rows {
+            for o in 0..out_f {
+                let mut sum = bias.map_or(0.0, |b| b[o]);
+                for i in 0..in_f {
+                    sum += x[r * in_f + i] * w[o * in_f + i];
+                }
+                assert_eq!(sum.to_bits(), reference[r * out_f + o].to_bits());
+                assert_eq!(sum.to_bits(), scalar[r * out_f + o].to_bits());
             }
         }
     }

@@ -7,6 +7,7 @@
 
 use crate::config::LANES;
 use crate::error::{expect_dim, NnError};
+use crate::quant::{QuantizedMatrix, WeightRows};
 use crate::tensor::{dims_of, Tensor, TensorMut};
 
 /// Folds the lanes in a fixed tree.
@@ -85,7 +86,7 @@ fn mul_add_lanes(acc: &mut [f32; LANES], a: &[f32; LANES], b: &[f32; LANES]) {
 /// order, see [`crate::gemm`]); the caller has checked the lengths (`weight` is `[out_f, in_f]`,
 /// row-major as in torch).
 pub(crate) fn linear_rows(
-    weight: &[f32],
+    weight: WeightRows<'_>,
     bias: Option<&[f32]>,
     input: &[f32],
     in_f: usize,
@@ -158,15 +159,23 @@ pub fn matmul_transposed(
     let out_dims = dims_of::<2>("matmul_transposed output", out.shape())?;
     expect_dim("matmul_transposed output rows", m, out_dims[0])?;
     expect_dim("matmul_transposed output columns", n, out_dims[1])?;
-    linear_rows(b.data(), None, a.data(), k, out.data_mut(), n);
+    linear_rows(
+        WeightRows::F32(b.data()),
+        None,
+        a.data(),
+        k,
+        out.data_mut(),
+        n,
+    );
     Ok(())
 }
 
 /// A fully connected layer, `y = x·Wᵀ + b`, with `W` as `[out, in]` exactly as torch and candle
-/// store it, so exported weights are used as they are.
+/// store it, so exported weights are used as they are; `W` may also be int8 with a scale per
+/// output ([`Linear::quantized`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Linear<'w> {
-    weight: &'w [f32],
+    weight: WeightRows<'w>,
     bias: &'w [f32],
     in_features: usize,
     out_features: usize,
@@ -179,11 +188,33 @@ impl<'w> Linear<'w> {
         let bias_dims = dims_of::<1>("linear bias", bias.shape())?;
         expect_dim("linear bias length", out_features, bias_dims[0])?;
         Ok(Self {
-            weight: weight.data(),
+            weight: WeightRows::F32(weight.data()),
             bias: bias.data(),
             in_features,
             out_features,
         })
+    }
+
+    /// A layer with int8 weights `[out, in]`, one scale per output, and an `f32` bias `[out]`.
+    /// It gives exactly the bits of [`Linear::new`] over the dequantized weights.
+    pub fn quantized(weight: QuantizedMatrix<'w>, bias: Tensor<'w>) -> Result<Self, NnError> {
+        let [out_features, in_features] = dims_of::<2>("linear weight", &weight.shape())?;
+        let bias_dims = dims_of::<1>("linear bias", bias.shape())?;
+        expect_dim("linear bias length", out_features, bias_dims[0])?;
+        Ok(Self {
+            weight: WeightRows::I8 {
+                values: weight.values(),
+                scales: weight.scales(),
+            },
+            bias: bias.data(),
+            in_features,
+            out_features,
+        })
+    }
+
+    /// Whether the weights are int8.
+    pub fn is_quantized(&self) -> bool {
+        matches!(self.weight, WeightRows::I8 { .. })
     }
 
     /// Input width.

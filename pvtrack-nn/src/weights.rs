@@ -2,20 +2,25 @@
 //!
 //! ```text
 //! offset 0       magic  b"PVTW"
-//! offset 4       format version, u32 little-endian (= FORMAT_VERSION)
+//! offset 4       format version, u32 little-endian (FORMAT_VERSION; 1 is read too)
 //! offset 8       header length H, u32 little-endian
 //! offset 12      header: postcard-encoded `Header { config, tensors: [TensorEntry] }`
 //! 12 + H         zero padding up to a multiple of 4: the data section starts here
-//! data section   f32 little-endian; each tensor at its `offset` (bytes, from the section start,
-//!                a multiple of 4), `4 · Π shape` bytes, tensors never overlap
+//! data section   each tensor at its `offset` (bytes, from the section start, a multiple of 4),
+//!                tensors never overlap; by its `dtype`:
+//!                  F32       f32 little-endian, `4 · Π shape` bytes
+//!                  I8PerRow  one f32 scale per row (outermost index), then the int8 codes
+//!                            row-major: `4 · shape[0] + Π shape` bytes
 //! last 4 bytes   CRC-32 of every byte before it, u32 little-endian
 //! ```
-//! The model's configuration is any serde type `C`, so this module knows no network.
+//! Version 1 is version 2 without the `dtype` in the table rows (every tensor f32). The model's
+//! configuration is any serde type `C`, so this module knows no network.
 
 use serde::{Deserialize, Serialize};
 
 use crate::config::{MAX_NAME_LEN, MAX_RANK, MAX_TENSORS};
 use crate::crc32::crc32;
+use crate::quant::QuantizedMatrix;
 use crate::tensor::{Shape, Tensor};
 
 #[cfg(target_endian = "big")]
@@ -23,8 +28,10 @@ compile_error!("the weights container stores little-endian f32 and is read in pl
 
 /// The first four bytes of every container.
 pub const MAGIC: [u8; 4] = *b"PVTW";
-/// The only format version this build reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes (and the newest it reads).
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest format version this build reads: every tensor f32, no `dtype` in the table.
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 /// Bytes before the header: magic, version, header length.
 pub const PRELUDE_LEN: usize = 12;
 /// Bytes of the trailing CRC.
@@ -44,6 +51,17 @@ pub struct Header<'a, C> {
     pub tensors: heapless::Vec<TensorEntry<'a>, MAX_TENSORS>,
 }
 
+/// How a tensor's elements are stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Dtype {
+    /// `f32` little-endian, 4 bytes an element.
+    F32,
+    /// Int8 codes with one `f32` scale per row (see [`crate::quant`]): the scales of the
+    /// `shape[0]` rows first, then the codes row-major, one byte each.
+    I8PerRow,
+}
+
 /// One row of the tensor table.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TensorEntry<'a> {
@@ -53,6 +71,16 @@ pub struct TensorEntry<'a> {
     pub shape: heapless::Vec<u32, MAX_RANK>,
     /// Byte offset from the start of the data section.
     pub offset: u32,
+    /// How the elements are stored.
+    pub dtype: Dtype,
+}
+
+/// A table row of format version 1: every tensor f32.
+#[derive(Deserialize)]
+struct TensorEntryV1<'a> {
+    name: &'a str,
+    shape: heapless::Vec<u32, MAX_RANK>,
+    offset: u32,
 }
 
 impl TensorEntry<'_> {
@@ -68,10 +96,17 @@ impl TensorEntry<'_> {
 
     /// Byte range in the data section, or `None` if it overflows.
     fn byte_range(&self) -> Option<core::ops::Range<usize>> {
-        let len = self
+        let elements = self
             .shape
             .iter()
-            .try_fold(4usize, |n, &d| n.checked_mul(d as usize))?;
+            .try_fold(1usize, |n, &d| n.checked_mul(d as usize))?;
+        let len = match self.dtype {
+            Dtype::F32 => elements.checked_mul(4)?,
+            Dtype::I8PerRow => {
+                let rows = self.shape.first().map_or(1, |&r| r as usize);
+                rows.checked_mul(4)?.checked_add(elements)?
+            }
+        };
         let start = self.offset as usize;
         Some(start..start.checked_add(len)?)
     }
@@ -150,6 +185,19 @@ pub enum WeightsError {
         /// The file's shape.
         found: Shape,
     },
+    /// A tensor is stored as another [`Dtype`] than the reader asked for (e.g. int8 where the
+    /// layer only takes f32).
+    WrongDtype {
+        /// Its name.
+        name: TensorName,
+        /// How the file stores it.
+        found: Dtype,
+    },
+    /// An int8 tensor is not a matrix, or one of its scales is negative or not finite.
+    BadQuantization {
+        /// Its name.
+        name: TensorName,
+    },
     /// The byte slice is not 4-byte aligned in memory, so it cannot be viewed as `f32` in
     /// place: use [`Weights::copy_tensor`] (or align the bytes, e.g. `#[repr(align(4))]`).
     MisalignedBuffer,
@@ -171,7 +219,8 @@ impl core::fmt::Display for WeightsError {
             Self::BadMagic { found } => write!(f, "bad magic {found:02x?}, expected \"PVTW\""),
             Self::UnsupportedVersion { found } => write!(
                 f,
-                "format version {found} unsupported (this build reads {FORMAT_VERSION})"
+                "format version {found} unsupported (this build reads \
+                 {OLDEST_FORMAT_VERSION} to {FORMAT_VERSION})"
             ),
             Self::BadCrc { stored, computed } => write!(
                 f,
@@ -200,6 +249,16 @@ impl core::fmt::Display for WeightsError {
                 "tensor {name:?} has shape {:?}, not the model's",
                 found.dims()
             ),
+            Self::WrongDtype { name, found } => {
+                write!(
+                    f,
+                    "tensor {name:?} is stored as {found:?}, which this layer cannot use"
+                )
+            }
+            Self::BadQuantization { name } => write!(
+                f,
+                "int8 tensor {name:?} is not a matrix or has a negative or non-finite scale"
+            ),
             Self::MisalignedBuffer => f.write_str("weights bytes are not 4-byte aligned in memory"),
             Self::BufferTooSmall { needed, found } => {
                 write!(f, "copy buffer holds {found} floats, {needed} needed")
@@ -225,6 +284,17 @@ fn read_u32(bytes: &[u8], at: usize) -> u32 {
     let mut word = [0u8; 4];
     word.copy_from_slice(&bytes[at..at + 4]);
     u32::from_le_bytes(word)
+}
+
+/// `bytes` viewed as little-endian f32 in place, if they are 4-byte aligned in memory.
+fn floats_in_place(bytes: &[u8]) -> Result<&[f32], WeightsError> {
+    if bytes.as_ptr().align_offset(core::mem::align_of::<f32>()) != 0 {
+        return Err(WeightsError::MisalignedBuffer);
+    }
+    // SAFETY: the pointer is aligned for f32 (checked above), `bytes` spans at least
+    // `bytes.len() / 4` floats inside one live borrow, every bit pattern is a valid f32, and
+    // the bytes are little-endian like the target (compile_error above).
+    Ok(unsafe { core::slice::from_raw_parts(bytes.as_ptr().cast::<f32>(), bytes.len() / 4) })
 }
 
 /// Where the data section starts after a header of `header_len` bytes.
@@ -269,7 +339,7 @@ impl<'a, C: Deserialize<'a>> Weights<'a, C> {
             return Err(WeightsError::BadMagic { found: magic });
         }
         let version = read_u32(bytes, 4);
-        if version != FORMAT_VERSION {
+        if !(OLDEST_FORMAT_VERSION..=FORMAT_VERSION).contains(&version) {
             return Err(WeightsError::UnsupportedVersion { found: version });
         }
         let header_len = read_u32(bytes, 8) as usize;
@@ -303,7 +373,19 @@ impl<'a, C: Deserialize<'a>> Weights<'a, C> {
             data,
         });
         for _ in 0..rows {
-            let decoded = postcard::take_from_bytes::<TensorEntry<'a>>(rest);
+            let decoded = if version == OLDEST_FORMAT_VERSION {
+                postcard::take_from_bytes::<TensorEntryV1<'a>>(rest).map(|(row, after)| {
+                    let entry = TensorEntry {
+                        name: row.name,
+                        shape: row.shape,
+                        offset: row.offset,
+                        dtype: Dtype::F32,
+                    };
+                    (entry, after)
+                })
+            } else {
+                postcard::take_from_bytes::<TensorEntry<'a>>(rest)
+            };
             let Ok((entry, after)) = decoded else {
                 *slot = None;
                 return Err(WeightsError::BadHeader);
@@ -406,23 +488,60 @@ impl<'a, C> Weights<'a, C> {
         self.data.get(range).unwrap_or(&[])
     }
 
-    /// The tensor `name`, read in place, after checking its shape. Fails with
+    /// How `name` is stored, after checking its shape.
+    pub fn dtype(&self, name: &str, shape: Shape) -> Result<Dtype, WeightsError> {
+        Ok(self.entry(name, &shape)?.1.dtype)
+    }
+
+    /// The f32 tensor `name`, read in place, after checking its shape and [`Dtype`]. Fails with
     /// [`WeightsError::MisalignedBuffer`] if the bytes are not 4-byte aligned in memory.
     pub fn tensor(&self, name: &str, shape: Shape) -> Result<Tensor<'a>, WeightsError> {
-        let (index, entry) = self.entry(name, &shape)?;
-        let bytes = self.bytes_of(entry);
-        if bytes.as_ptr().align_offset(core::mem::align_of::<f32>()) != 0 {
-            return Err(WeightsError::MisalignedBuffer);
-        }
-        // SAFETY: the pointer is aligned for f32 (checked above), `bytes` spans exactly
-        // `bytes.len() / 4` floats inside one live borrow of lifetime 'a, every bit pattern is a
-        // valid f32, and the bytes are little-endian like the target (compile_error above).
-        let floats: &'a [f32] =
-            unsafe { core::slice::from_raw_parts(bytes.as_ptr().cast::<f32>(), bytes.len() / 4) };
+        let (index, entry) = self.typed_entry(name, &shape, Dtype::F32)?;
+        let floats = floats_in_place(self.bytes_of(entry))?;
         Tensor::new(floats, shape).map_err(|_| WeightsError::TensorOutOfBounds { index })
     }
 
-    /// The tensor `name` copied into the front of `buf`, for bytes that are not aligned.
+    /// The int8 matrix `name` ([`Dtype::I8PerRow`], `shape` `[rows, cols]`), read in place,
+    /// after checking its shape, its dtype and its scales. Fails with
+    /// [`WeightsError::MisalignedBuffer`] if the bytes are not 4-byte aligned in memory.
+    pub fn quantized(&self, name: &str, shape: Shape) -> Result<QuantizedMatrix<'a>, WeightsError> {
+        let (_, entry) = self.typed_entry(name, &shape, Dtype::I8PerRow)?;
+        let bad = || WeightsError::BadQuantization {
+            name: truncated_name(name),
+        };
+        let rows = *shape.dims().first().ok_or_else(bad)?;
+        let (scales, codes) = self
+            .bytes_of(entry)
+            .split_at_checked(4 * rows)
+            .ok_or_else(bad)?;
+        let scales = floats_in_place(scales)?;
+        // SAFETY: i8 and u8 have the same size and alignment and every bit pattern is a valid
+        // i8; the slice stays inside the same live borrow of lifetime 'a.
+        let codes: &'a [i8] =
+            unsafe { core::slice::from_raw_parts(codes.as_ptr().cast::<i8>(), codes.len()) };
+        QuantizedMatrix::new(codes, scales, shape).map_err(|_| bad())
+    }
+
+    /// [`Self::entry`], failing unless the tensor is stored as `dtype`.
+    fn typed_entry(
+        &self,
+        name: &str,
+        shape: &Shape,
+        dtype: Dtype,
+    ) -> Result<(usize, &TensorEntry<'a>), WeightsError> {
+        let (index, entry) = self.entry(name, shape)?;
+        if entry.dtype != dtype {
+            return Err(WeightsError::WrongDtype {
+                name: truncated_name(name),
+                found: entry.dtype,
+            });
+        }
+        Ok((index, entry))
+    }
+
+    /// The tensor `name` as f32 values copied into the front of `buf`: for bytes that are not
+    /// aligned, and for int8 tensors, which come out dequantized (exactly the values the
+    /// kernels compute with).
     pub fn copy_tensor<'b>(
         &self,
         name: &str,
@@ -431,13 +550,31 @@ impl<'a, C> Weights<'a, C> {
     ) -> Result<Tensor<'b>, WeightsError> {
         let (index, entry) = self.entry(name, &shape)?;
         let bytes = self.bytes_of(entry);
-        let needed = bytes.len() / 4;
+        let needed = shape.checked_len().unwrap_or(usize::MAX);
         let found = buf.len();
         let Some(target) = buf.get_mut(..needed) else {
             return Err(WeightsError::BufferTooSmall { needed, found });
         };
-        for (v, word) in target.iter_mut().zip(bytes.chunks_exact(4)) {
-            *v = f32::from_le_bytes([word[0], word[1], word[2], word[3]]);
+        let word = |w: &[u8]| f32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+        match entry.dtype {
+            Dtype::F32 => {
+                for (v, w) in target.iter_mut().zip(bytes.chunks_exact(4)) {
+                    *v = word(w);
+                }
+            }
+            Dtype::I8PerRow => {
+                // The same row count as `byte_range`, so the split is inside the tensor.
+                let rows = shape.dims().first().copied().unwrap_or(1);
+                let out_of_bounds = WeightsError::TensorOutOfBounds { index };
+                let (scales, codes) = bytes.split_at_checked(4 * rows).ok_or(out_of_bounds)?;
+                let cols = needed.checked_div(rows).unwrap_or(0).max(1);
+                let rows = target.chunks_exact_mut(cols).zip(codes.chunks(cols));
+                for ((row, codes), scale) in rows.zip(scales.chunks_exact(4)) {
+                    for (v, &q) in row.iter_mut().zip(codes) {
+                        *v = crate::quant::dequantize(q as i8, word(scale));
+                    }
+                }
+            }
         }
         Tensor::new(target, shape).map_err(|_| WeightsError::TensorOutOfBounds { index })
     }

@@ -12,6 +12,7 @@ pub mod link;
 pub mod model;
 pub mod pcd;
 pub mod picture;
+pub mod quantize;
 pub mod replay;
 pub mod show_frame;
 pub mod sim_cli;

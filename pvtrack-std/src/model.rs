@@ -78,13 +78,26 @@ impl ModelFile {
         &self.buf[self.start..self.start + self.len]
     }
 
+    /// The file the bytes came from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Opens and checks the container (magic, version, CRC, tensor table).
+    pub fn weights(&self) -> Result<Weights<'_, ModelConfig>, ModelError> {
+        Weights::open(self.bytes()).map_err(|e| self.invalid(e.into()))
+    }
+
     /// Opens and checks the container and builds the network over it.
     pub fn network(&self) -> Result<Network<'_>, ModelError> {
-        let invalid = |source: NetworkError| ModelError::Invalid {
+        Network::load(&self.weights()?).map_err(|e| self.invalid(e))
+    }
+
+    /// `source` as this file's [`ModelError::Invalid`].
+    pub fn invalid(&self, source: NetworkError) -> ModelError {
+        ModelError::Invalid {
             path: self.path.clone(),
             source: Box::new(source),
-        };
-        let weights = Weights::<ModelConfig>::open(self.bytes()).map_err(|e| invalid(e.into()))?;
-        Network::load(&weights).map_err(invalid)
+        }
     }
 }

@@ -6,11 +6,13 @@ mod network_support;
 
 use network_support::seeded_weights;
 use pvtrack_geometry::Point;
+use pvtrack_nn::weights::Dtype;
 use pvtrack_nn::{Weights, WeightsError};
 use pvtrack_tracker::config::*;
 use pvtrack_tracker::network::{
-    for_each_tensor, macs_per_frame, parameter_count, tensor_count, BranchInput, ModelConfig,
-    Network, NetworkArena, NetworkError, Proposal, Stages, NO_CELL,
+    for_each_tensor, for_each_tensor_with_role, largest_tensor, macs_per_frame, parameter_count,
+    quantize_container, tensor_count, write_container_as, BranchInput, ModelConfig, Network,
+    NetworkArena, NetworkError, Proposal, Stages, TensorRole, NO_CELL,
 };
 
 fn open(bytes: &[u8]) -> Result<Weights<'_, ModelConfig>, WeightsError> {
@@ -350,4 +352,112 @@ fn activations_fit_well_within_the_arena() {
         err,
         Err(NetworkError::Nn(pvtrack_nn::NnError::ArenaExhausted { .. }))
     ));
+}
+
+/// A container of `weights`' values (int8 ones dequantized), every linear weight int8 or none.
+fn rewritten(
+    weights: &Weights<'_, ModelConfig>,
+    int8: bool,
+) -> (Box<network_support::Aligned>, usize) {
+    let mut buf = Box::new(network_support::Aligned([0; network_support::CAPACITY]));
+    let mut scratch = vec![0.0; largest_tensor()];
+    let len = quantize_container(weights, |_| !int8, &mut scratch, &mut buf.0).unwrap();
+    (buf, len)
+}
+
+fn proposal_bits(p: &[Proposal]) -> Vec<u32> {
+    p.iter()
+        .flat_map(|p| p.center.into_iter().chain([p.yaw, p.score]))
+        .map(f32::to_bits)
+        .collect()
+}
+
+#[test]
+fn int8_weights_give_the_bits_of_their_dequantized_floats() {
+    let (buf, len) = seeded_weights(9);
+    let float = open(&buf.0[..len]).unwrap();
+    let (int8_buf, int8_len) = rewritten(&float, true);
+    let int8 = open(&int8_buf.0[..int8_len]).unwrap();
+    // Every linear weight is int8, everything else f32.
+    for_each_tensor_with_role(|name, shape, role| {
+        let expected = match role {
+            TensorRole::LinearWeight => Dtype::I8PerRow,
+            TensorRole::Other => Dtype::F32,
+        };
+        assert_eq!(int8.dtype(name, shape), Ok(expected), "{name}");
+    });
+    assert!(int8_len * 10 < len * 3, "{int8_len} bytes against {len}");
+    // The same model with the dequantized values stored as f32.
+    let (deq_buf, deq_len) = rewritten(&int8, false);
+    let dequantized = open(&deq_buf.0[..deq_len]).unwrap();
+
+    let mut arena = Box::new(NetworkArena::new());
+    let x = inputs(11);
+    let [int8_net, deq_net, float_net] =
+        [&int8, &dequantized, &float].map(|w| Network::load(w).unwrap());
+    for with_image in [true, false] {
+        let a = run(&int8_net, &mut arena, &x, with_image, Stages::ALL);
+        let b = run(&deq_net, &mut arena, &x, with_image, Stages::ALL);
+        let f = run(&float_net, &mut arena, &x, with_image, Stages::ALL);
+        assert_finite(&a);
+        assert_eq!(proposal_bits(&a), proposal_bits(&b));
+        // Quantization really changed the weights (so the comparison above means something).
+        assert_ne!(proposal_bits(&a), proposal_bits(&f));
+    }
+}
+
+#[test]
+fn int8_containers_are_checked_on_load() {
+    let (buf, len) = seeded_weights(10);
+    let float = open(&buf.0[..len]).unwrap();
+    let (mut int8_buf, int8_len) = rewritten(&float, true);
+    let bytes = &mut int8_buf.0[..int8_len];
+    let header_len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    let data = pvtrack_nn::weights::data_start(header_len);
+    // A NaN scale in the first linear layer.
+    let offset = open(bytes).unwrap().entries()[0].offset as usize;
+    assert_eq!(open(bytes).unwrap().entries()[0].name, "point.mlp.0.weight");
+    let scale = data + offset;
+    let saved: [u8; 4] = bytes[scale..scale + 4].try_into().unwrap();
+    bytes[scale..scale + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    reseal(bytes);
+    match Network::load(&open(bytes).unwrap()) {
+        Err(NetworkError::Weights(WeightsError::BadQuantization { name })) => {
+            assert_eq!(name.as_str(), "point.mlp.0.weight")
+        }
+        other => panic!("expected a bad scale, got {:?}", other.err()),
+    }
+    bytes[scale..scale + 4].copy_from_slice(&saved);
+    // An embedding marked int8 (its row's last byte is the dtype): the layer takes only f32.
+    let at = find(bytes, b"fusion.empty.weight") + "fusion.empty.weight".len();
+    let offset_len = 1 + (bytes[at + 3..].iter().position(|b| b & 0x80 == 0).unwrap());
+    let dtype = at + 3 + offset_len;
+    assert_eq!(bytes[dtype], 0);
+    bytes[dtype] = 1;
+    reseal(bytes);
+    match Network::load(&open(bytes).unwrap()) {
+        Err(NetworkError::Weights(WeightsError::WrongDtype { name, found })) => {
+            assert_eq!(name.as_str(), "fusion.empty.weight");
+            assert_eq!(found, Dtype::I8PerRow);
+        }
+        other => panic!("expected a wrong dtype, got {:?}", other.err()),
+    };
+}
+
+#[test]
+fn the_writer_refuses_to_quantize_a_non_finite_weight() {
+    let mut buf = Box::new(network_support::Aligned([0; network_support::CAPACITY]));
+    let mut value = pvtrack_tracker::network::random_init(1);
+    let result = write_container_as(
+        &mut buf.0,
+        |_| true,
+        |name, shape, i| {
+            if name == "spvt.1.ca.key.weight" && i == 17 {
+                f32::NAN
+            } else {
+                value(name, shape, i)
+            }
+        },
+    );
+    assert_eq!(result, Err(NetworkError::NotQuantizable));
 }

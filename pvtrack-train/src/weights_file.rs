@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use pvtrack_nn::config::{MAX_RANK, MAX_TENSORS};
 use pvtrack_nn::crc32::crc32;
-use pvtrack_nn::weights::{data_start, Header, TensorEntry, CRC_LEN, FORMAT_VERSION, MAGIC};
+use pvtrack_nn::quant::quantize_row;
+use pvtrack_nn::weights::{data_start, Dtype, Header, TensorEntry, CRC_LEN, FORMAT_VERSION, MAGIC};
 use pvtrack_nn::{Weights, WeightsError};
 use serde::{Deserialize, Serialize};
 
@@ -29,6 +30,11 @@ pub enum WeightsFileError {
     },
     /// The header or data is too large for the format's u32 fields.
     TooLarge,
+    /// A tensor cannot be quantized: not a matrix, or a weight that is not finite.
+    NotQuantizable {
+        /// The tensor.
+        name: String,
+    },
     /// Postcard could not encode the header.
     Encode(postcard::Error),
     /// Reading or writing the file failed.
@@ -60,6 +66,10 @@ impl fmt::Display for WeightsFileError {
             ),
             Self::TableLimit { what } => write!(f, "tensor table limit: {what}"),
             Self::TooLarge => f.write_str("container exceeds 4 GiB"),
+            Self::NotQuantizable { name } => write!(
+                f,
+                "tensor {name:?} cannot be quantized (not a matrix, or a weight not finite)"
+            ),
             Self::Encode(e) => write!(f, "header encoding failed: {e}"),
             Self::Io { path, source } => write!(f, "{}: {source}", path.display()),
             Self::Invalid { path, source } => write!(f, "{}: {source}", path.display()),
@@ -78,11 +88,19 @@ impl std::error::Error for WeightsFileError {
     }
 }
 
+/// One tensor as it will be stored.
+#[derive(Debug, Clone)]
+enum Stored {
+    F32(Vec<f32>),
+    /// One scale per row, then the codes row-major.
+    I8PerRow(Vec<f32>, Vec<i8>),
+}
+
 /// Collects named tensors and a configuration, then emits one container.
 #[derive(Debug, Clone)]
 pub struct WeightsWriter<C> {
     config: C,
-    tensors: Vec<(String, Vec<usize>, Vec<f32>)>,
+    tensors: Vec<(String, Vec<usize>, Stored)>,
 }
 
 impl<C: Serialize> WeightsWriter<C> {
@@ -101,6 +119,42 @@ impl<C: Serialize> WeightsWriter<C> {
         shape: &[usize],
         data: &[f32],
     ) -> Result<&mut Self, WeightsFileError> {
+        self.check_new(name, shape, data)?;
+        self.tensors
+            .push((name.to_owned(), shape.to_vec(), Stored::F32(data.to_vec())));
+        Ok(self)
+    }
+
+    /// Adds the matrix `data` (`shape` `[rows, cols]`, row-major) as tensor `name`, quantized
+    /// to int8 with one scale per row ([`Dtype::I8PerRow`]).
+    pub fn add_quantized(
+        &mut self,
+        name: &str,
+        shape: &[usize],
+        data: &[f32],
+    ) -> Result<&mut Self, WeightsFileError> {
+        self.check_new(name, shape, data)?;
+        let not_quantizable = || WeightsFileError::NotQuantizable {
+            name: name.to_owned(),
+        };
+        let &[rows, cols] = shape else {
+            return Err(not_quantizable());
+        };
+        let mut codes = vec![0i8; rows * cols];
+        let mut scales = Vec::with_capacity(rows);
+        if cols > 0 {
+            for (row, out) in data.chunks_exact(cols).zip(codes.chunks_exact_mut(cols)) {
+                scales.push(quantize_row(row, out).map_err(|_| not_quantizable())?);
+            }
+        }
+        scales.resize(rows, 0.0);
+        let stored = Stored::I8PerRow(scales, codes);
+        self.tensors.push((name.to_owned(), shape.to_vec(), stored));
+        Ok(self)
+    }
+
+    /// The checks every new tensor passes: its length, its rank, the table's room, its name.
+    fn check_new(&self, name: &str, shape: &[usize], data: &[f32]) -> Result<(), WeightsFileError> {
         let expected: usize = shape.iter().product();
         if expected != data.len() {
             return Err(WeightsFileError::LengthMismatch {
@@ -124,16 +178,14 @@ impl<C: Serialize> WeightsWriter<C> {
                 what: "duplicate tensor name",
             });
         }
-        self.tensors
-            .push((name.to_owned(), shape.to_vec(), data.to_vec()));
-        Ok(self)
+        Ok(())
     }
 
     /// The container's bytes: tensors packed in insertion order.
     pub fn to_bytes(&self) -> Result<Vec<u8>, WeightsFileError> {
         let mut entries = heapless::Vec::<TensorEntry<'_>, MAX_TENSORS>::new();
         let mut data = Vec::new();
-        for (name, shape, values) in &self.tensors {
+        for (name, shape, stored) in &self.tensors {
             let mut dims = heapless::Vec::new();
             for &d in shape {
                 let d = u32::try_from(d).map_err(|_| WeightsFileError::TooLarge)?;
@@ -142,18 +194,33 @@ impl<C: Serialize> WeightsWriter<C> {
                 })?;
             }
             let offset = u32::try_from(data.len()).map_err(|_| WeightsFileError::TooLarge)?;
+            let dtype = match stored {
+                Stored::F32(values) => {
+                    for v in values {
+                        data.extend_from_slice(&v.to_le_bytes());
+                    }
+                    Dtype::F32
+                }
+                Stored::I8PerRow(scales, codes) => {
+                    for s in scales {
+                        data.extend_from_slice(&s.to_le_bytes());
+                    }
+                    data.extend(codes.iter().map(|&q| q as u8));
+                    // The next tensor starts 4-byte aligned.
+                    data.resize(data.len().div_ceil(4) * 4, 0);
+                    Dtype::I8PerRow
+                }
+            };
             entries
                 .push(TensorEntry {
                     name,
                     shape: dims,
                     offset,
+                    dtype,
                 })
                 .map_err(|_| WeightsFileError::TableLimit {
                     what: "more than MAX_TENSORS tensors",
                 })?;
-            for v in values {
-                data.extend_from_slice(&v.to_le_bytes());
-            }
         }
         let header = Header {
             config: &self.config,

@@ -11,7 +11,11 @@ mod mirror_stages;
 mod mirror_support;
 
 use mirror_support::*;
-use pvtrack_tracker::network::{Network, NetworkArena, Stages};
+use pvtrack_tracker::network::{
+    container_len, largest_tensor, quantize_container, Network, NetworkArena, Stages,
+};
+use pvtrack_train::network::CandleNetwork;
+use pvtrack_train::weights_file::AlignedBytes;
 
 /// The whole forward in both, every stage compared.
 fn check_all(name: &str, inputs: &Inputs, stages: Stages) {
@@ -199,4 +203,35 @@ fn gradients_reach_every_parameter_the_inputs_use() {
         }
     }
     assert_eq!(missing, ["fusion.no_image.weight"]);
+}
+
+#[test]
+fn an_int8_container_matches_through_its_dequantized_weights() {
+    let inputs = prepare(&synthetic_scene());
+    let seeded = SeededWeights::new(42);
+    let float = seeded.weights();
+    let mut bytes = vec![0u8; container_len()];
+    let mut scratch = vec![0.0; largest_tensor()];
+    let len = quantize_container(&float, |_| false, &mut scratch, &mut bytes).unwrap();
+    bytes.truncate(len);
+    let aligned = AlignedBytes::new(&bytes);
+    let int8 = pvtrack_nn::Weights::open(aligned.as_bytes()).unwrap();
+    let network = Network::load(&int8).unwrap();
+    let (search, template) = (inputs.search.input(), inputs.template.input());
+    let mut arena = Box::new(NetworkArena::new());
+    let reference = network
+        .forward(&search, &template, Stages::ALL, &mut *arena)
+        .unwrap();
+    let out = CandleNetwork::from_container(&bytes)
+        .unwrap()
+        .forward(&search, &template, Stages::ALL)
+        .unwrap();
+    let mut report = Report::new("int8 synthetic");
+    report.stage(
+        "proposals vs Network::forward",
+        &proposal_values(&out.proposals().unwrap()),
+        &proposal_values(&reference),
+    );
+    assert!(reference.iter().any(|p| p.score > 0.0));
+    report.finish();
 }

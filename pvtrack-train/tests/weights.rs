@@ -1,7 +1,8 @@
 //! The weights container: a round trip, and every error variant from bytes built to provoke it.
 
 use pvtrack_nn::config::MAX_TENSORS;
-use pvtrack_nn::weights::{Header, TensorEntry, PRELUDE_LEN};
+use pvtrack_nn::quant::dequantize;
+use pvtrack_nn::weights::{Dtype, Header, TensorEntry, PRELUDE_LEN};
 use pvtrack_nn::{Shape, Weights, WeightsError};
 use pvtrack_train::weights_file::{self, assemble, reseal, AlignedBytes, WeightsWriter};
 use serde::{Deserialize, Serialize};
@@ -41,15 +42,25 @@ fn open(bytes: &[u8]) -> Result<Weights<'_, Config>, WeightsError> {
     Weights::open(bytes)
 }
 
-/// A container whose table is exactly `entries` over `data_len` zero bytes.
+/// A container whose table is exactly `entries` (all f32) over `data_len` zero bytes.
 fn with_table(entries: &[(&str, &[u32], u32)], data_len: usize) -> AlignedBytes {
+    let typed: Vec<_> = entries
+        .iter()
+        .map(|&(name, shape, offset)| (name, shape, offset, Dtype::F32))
+        .collect();
+    with_typed_table(&typed, &vec![0; data_len])
+}
+
+/// A container whose table is exactly `entries` over `data`.
+fn with_typed_table(entries: &[(&str, &[u32], u32, Dtype)], data: &[u8]) -> AlignedBytes {
     let mut tensors = heapless::Vec::<TensorEntry<'_>, MAX_TENSORS>::new();
-    for &(name, shape, offset) in entries {
+    for &(name, shape, offset, dtype) in entries {
         tensors
             .push(TensorEntry {
                 name,
                 shape: heapless::Vec::from_slice(shape).unwrap(),
                 offset,
+                dtype,
             })
             .unwrap();
     }
@@ -58,7 +69,7 @@ fn with_table(entries: &[(&str, &[u32], u32)], data_len: usize) -> AlignedBytes 
         tensors,
     })
     .unwrap();
-    AlignedBytes::new(&assemble(&header, &vec![0; data_len]).unwrap())
+    AlignedBytes::new(&assemble(&header, data).unwrap())
 }
 
 #[test]
@@ -304,4 +315,195 @@ fn writer_refuses_bad_tensors() {
     assert!(writer.add("a", &[1, 1, 1, 1, 1], &[1.0]).is_err());
     writer.add("a", &[1], &[1.0]).unwrap();
     assert!(writer.add("a", &[1], &[1.0]).is_err());
+}
+
+/// The weights of `sample()` with the matrix quantized.
+fn quantized_sample() -> (Vec<f32>, AlignedBytes) {
+    let mut writer = WeightsWriter::new(CONFIG);
+    let w: Vec<f32> = (0..12).map(|i| (i as f32 * 0.37).sin()).collect();
+    writer
+        .add("layer.bias", &[3], &[1.0, -1.0, 0.25])
+        .unwrap()
+        .add_quantized("layer.weight", &[3, 4], &w)
+        .unwrap()
+        .add("after", &[1], &[7.0])
+        .unwrap();
+    (w, AlignedBytes::new(&writer.to_bytes().unwrap()))
+}
+
+#[test]
+fn int8_round_trip_reads_codes_and_scales_in_place() {
+    let (w, bytes) = quantized_sample();
+    let weights = open(bytes.as_bytes()).unwrap();
+    let shape = Shape::of([3, 4]);
+    assert_eq!(weights.dtype("layer.weight", shape), Ok(Dtype::I8PerRow));
+    assert_eq!(weights.dtype("layer.bias", Shape::of([3])), Ok(Dtype::F32));
+    let m = weights.quantized("layer.weight", shape).unwrap();
+    assert_eq!(m.values().len(), 12);
+    assert_eq!(m.scales().len(), 3);
+    let range = bytes.as_bytes().as_ptr_range();
+    assert!(range.contains(&m.values().as_ptr().cast()));
+    let mut buf = [0.0f32; 12];
+    let copied = weights
+        .copy_tensor("layer.weight", shape, &mut buf)
+        .unwrap();
+    for (r, row) in copied.data().chunks(4).enumerate() {
+        let scale = m.scales()[r];
+        let max = w[r * 4..][..4].iter().fold(0.0f32, |a, v| a.max(v.abs()));
+        assert_eq!(scale, max / 127.0);
+        for (c, v) in row.iter().enumerate() {
+            assert_eq!(*v, dequantize(m.values()[r * 4 + c], scale));
+            assert!(
+                (v - w[r * 4 + c]).abs() <= scale * 0.5001,
+                "{v} {}",
+                w[r * 4 + c]
+            );
+        }
+    }
+    // The tensor after the int8 one (12 codes: already a multiple of 4) and before it are intact.
+    assert_eq!(
+        weights.tensor("after", Shape::of([1])).unwrap().data(),
+        &[7.0]
+    );
+    assert_eq!(
+        weights.tensor("layer.bias", Shape::of([3])).unwrap().data(),
+        &[1.0, -1.0, 0.25]
+    );
+}
+
+#[test]
+fn int8_and_f32_are_not_mixed_up() {
+    let (_, bytes) = quantized_sample();
+    let weights = open(bytes.as_bytes()).unwrap();
+    assert_eq!(
+        weights
+            .tensor("layer.weight", Shape::of([3, 4]))
+            .unwrap_err(),
+        WeightsError::WrongDtype {
+            name: "layer.weight".try_into().unwrap(),
+            found: Dtype::I8PerRow,
+        }
+    );
+    assert_eq!(
+        weights.quantized("layer.bias", Shape::of([3])).unwrap_err(),
+        WeightsError::WrongDtype {
+            name: "layer.bias".try_into().unwrap(),
+            found: Dtype::F32,
+        }
+    );
+}
+
+#[test]
+fn int8_tables_are_checked() {
+    // [2, 3] int8 needs 2 scales (8 bytes) and 6 codes: 14 bytes.
+    let entry = [("q", &[2u32, 3][..], 0, Dtype::I8PerRow)];
+    let short = with_typed_table(&entry, &[0; 12]);
+    assert_eq!(
+        open(short.as_bytes()).unwrap_err(),
+        WeightsError::TensorOutOfBounds { index: 0 }
+    );
+    let overlapping = [
+        ("q", &[2u32, 3][..], 0, Dtype::I8PerRow),
+        ("f", &[1u32][..], 12, Dtype::F32),
+    ];
+    let raw = with_typed_table(&overlapping, &[0; 16]);
+    assert_eq!(
+        open(raw.as_bytes()).unwrap_err(),
+        WeightsError::OverlappingTensors {
+            first: 0,
+            second: 1
+        }
+    );
+    // A NaN or negative scale, and an int8 tensor that is not a matrix.
+    let name = || "q".try_into().unwrap();
+    for bad_scale in [f32::NAN, -1.0, f32::INFINITY] {
+        let mut data = vec![0u8; 16];
+        data[4..8].copy_from_slice(&bad_scale.to_le_bytes());
+        let raw = with_typed_table(&entry, &data);
+        let weights = open(raw.as_bytes()).unwrap();
+        assert_eq!(
+            weights.quantized("q", Shape::of([2, 3])).unwrap_err(),
+            WeightsError::BadQuantization { name: name() }
+        );
+    }
+    let vector = with_typed_table(&[("q", &[2u32][..], 0, Dtype::I8PerRow)], &[0; 12]);
+    let weights = open(vector.as_bytes()).unwrap();
+    assert_eq!(
+        weights.quantized("q", Shape::of([2])).unwrap_err(),
+        WeightsError::BadQuantization { name: name() }
+    );
+    // An unknown dtype is a header that does not decode.
+    let good = with_typed_table(&entry, &[0; 16]);
+    let mut raw = good.as_bytes().to_vec();
+    let header_len = u32::from_le_bytes(raw[8..12].try_into().unwrap()) as usize;
+    let last = PRELUDE_LEN + header_len - 1;
+    assert_eq!(raw[last], 1, "the dtype is the header's last byte");
+    raw[last] = 9;
+    reseal(&mut raw);
+    assert_eq!(open(&raw).unwrap_err(), WeightsError::BadHeader);
+}
+
+/// A table row as format version 1 wrote it: no dtype.
+#[derive(Serialize)]
+struct RowV1<'a> {
+    name: &'a str,
+    shape: heapless::Vec<u32, 4>,
+    offset: u32,
+}
+
+#[test]
+fn version_1_files_are_still_read_as_f32() {
+    let rows: heapless::Vec<RowV1<'_>, 4> = heapless::Vec::from_iter([
+        RowV1 {
+            name: "w",
+            shape: heapless::Vec::from_slice(&[2]).unwrap(),
+            offset: 0,
+        },
+        RowV1 {
+            name: "b",
+            shape: heapless::Vec::from_slice(&[1]).unwrap(),
+            offset: 8,
+        },
+    ]);
+    let mut header = postcard::to_stdvec(&CONFIG).unwrap();
+    header.extend(postcard::to_stdvec(&rows).unwrap());
+    let data: Vec<u8> = [1.5f32, -2.0, 0.5]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let mut raw = assemble(&header, &data).unwrap();
+    // As a version 2 file, the rows lack their dtype: refused.
+    assert_eq!(
+        open(AlignedBytes::new(&raw).as_bytes()).unwrap_err(),
+        WeightsError::BadHeader
+    );
+    raw[4..8].copy_from_slice(&1u32.to_le_bytes());
+    reseal(&mut raw);
+    let bytes = AlignedBytes::new(&raw);
+    let weights = open(bytes.as_bytes()).unwrap();
+    assert_eq!(weights.dtype("w", Shape::of([2])), Ok(Dtype::F32));
+    assert_eq!(
+        weights.tensor("w", Shape::of([2])).unwrap().data(),
+        &[1.5, -2.0]
+    );
+    assert_eq!(weights.tensor("b", Shape::of([1])).unwrap().data(), &[0.5]);
+    // The shipped model is a version 1 file.
+    let shipped = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/pvtrack.pvw"
+    ))
+    .unwrap();
+    assert_eq!(shipped[4..8], 1u32.to_le_bytes());
+}
+
+#[test]
+fn writer_refuses_what_it_cannot_quantize() {
+    let mut writer = WeightsWriter::new(CONFIG);
+    assert!(writer.add_quantized("v", &[4], &[1.0; 4]).is_err());
+    assert!(writer
+        .add_quantized("m", &[2, 2], &[1.0, f32::NAN, 0.0, 1.0])
+        .is_err());
+    assert!(writer.add_quantized("m", &[2, 2], &[1.0; 3]).is_err());
+    writer.add_quantized("m", &[2, 2], &[0.0; 4]).unwrap();
+    assert!(writer.add_quantized("m", &[2, 2], &[0.0; 4]).is_err());
 }

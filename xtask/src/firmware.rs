@@ -40,6 +40,9 @@ pub struct Options {
     pub model: Option<PathBuf>,
     /// `--baseline`: the classical tracker even when a model exists.
     pub baseline: bool,
+    /// `--int8`: the model quantized as `pvtrack quantize` does it (its linear layers int8,
+    /// the layers of `KEEP_F32` f32), written beside the firmware and embedded instead.
+    pub int8: bool,
     /// `--recording REC --camera CAM`: replay these instead of the default scene.
     pub recording: Option<(PathBuf, PathBuf)>,
 }
@@ -72,9 +75,15 @@ fn tracker_kind(options: &Options) -> Result<TrackerKind, String> {
 }
 
 pub fn firmware(options: Options) -> Result<(), String> {
-    let kind = tracker_kind(&options)?;
+    let mut kind = tracker_kind(&options)?;
     let dir = root().join("target/firmware");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    if options.int8 {
+        let TrackerKind::PvTrack(model) = &kind else {
+            return Err("--int8 needs a model (--model FILE, or the shipped one)".into());
+        };
+        kind = TrackerKind::PvTrack(write_int8(model, &dir)?);
+    }
     let (recording, camera) = match options.recording {
         Some(paths) => paths,
         None => {
@@ -110,6 +119,30 @@ pub fn firmware(options: Options) -> Result<(), String> {
         rows.len()
     );
     Ok(())
+}
+
+/// `model` quantized into `dir` (the shipped defaults of `pvtrack quantize`); its path.
+fn write_int8(model: &Path, dir: &Path) -> Result<PathBuf, String> {
+    use pvtrack_tracker::network::{container_len, largest_tensor, quantize_container, KEEP_F32};
+    let bytes = crate::host::AlignedModel::read(model)?;
+    let weights = pvtrack_nn::Weights::open(bytes.bytes())
+        .map_err(|e| format!("model {}: {e}", model.display()))?;
+    let mut out = vec![0u8; container_len()];
+    let mut scratch = vec![0.0; largest_tensor()];
+    let keep = |name: &str| KEEP_F32.iter().any(|prefix| name.starts_with(prefix));
+    let len = quantize_container(&weights, keep, &mut scratch, &mut out)
+        .map_err(|e| format!("model {}: {e}", model.display()))?;
+    let stem = model
+        .file_stem()
+        .map_or("model".into(), |s| s.to_string_lossy());
+    let path = dir.join(format!("{stem}-int8.pvw"));
+    std::fs::write(&path, &out[..len]).map_err(|e| format!("{}: {e}", path.display()))?;
+    eprintln!(
+        "firmware: {} quantized to int8 as {} ({len} bytes)",
+        model.display(),
+        path.display()
+    );
+    Ok(path)
 }
 
 fn kind_name(kind: &TrackerKind) -> String {

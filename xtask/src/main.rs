@@ -19,7 +19,7 @@ fn main() -> ExitCode {
         "firmware" => firmware_options(&args).and_then(firmware::firmware),
         "random-model" => random_model(&args),
         _ => {
-            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std         build the core crates for {NO_STD_TARGET} and link tests/no-std-check\n  firmware [--model FILE | --baseline] [--recording REC.bin --camera CAM.bin]\n                 run the Cortex-M7 firmware under QEMU on a recorded sequence and compare with\n                 the host; PvTracker over FILE (default {}, the baseline if it is absent)\n  random-model FILE [--seed N]\n                 write a seeded random-init weights container (for development, not a model)", firmware::DEFAULT_MODEL);
+            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std         build the core crates for {NO_STD_TARGET} and link tests/no-std-check\n  firmware [--model FILE [--int8] | --baseline] [--recording REC.bin --camera CAM.bin]\n                 run the Cortex-M7 firmware under QEMU on a recorded sequence and compare with\n                 the host; PvTracker over FILE (default {}, the baseline if it is absent),\n                 with --int8 over FILE quantized as `pvtrack quantize` does\n  random-model FILE [--seed N]\n                 write a seeded random-init weights container (for development, not a model)", firmware::DEFAULT_MODEL);
             return ExitCode::from(2);
         }
     };
@@ -47,6 +47,7 @@ fn firmware_options(args: &[String]) -> Result<firmware::Options, String> {
             "--recording" => recording = Some(value()?),
             "--camera" => camera = Some(value()?),
             "--baseline" => o.baseline = true,
+            "--int8" => o.int8 = true,
             other => return Err(format!("unknown argument {other:?}")),
         }
     }

@@ -32,6 +32,8 @@ enum Command {
     Bench(pvtrack_std::bench::BenchArgs),
     /// Train the network on KITTI-layout folders and export the weights container.
     Train(pvtrack_std::train_cli::TrainArgs),
+    /// Quantize a model's linear weights to int8 (a scale per output channel): a quarter of the bytes.
+    Quantize(pvtrack_std::quantize::QuantizeArgs),
     /// Replay a LiDAR capture: decode, pair with camera frames, track, report on the link.
     Replay(pvtrack_std::replay::ReplayArgs),
     /// Track from live sensors: LiDAR packets on UDP, camera frames, report on the link.
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => pvtrack_std::eval::run_eval(&args),
         Command::Bench(args) => pvtrack_std::bench::run_bench(&args),
         Command::Train(args) => pvtrack_std::train_cli::run_train(&args),
+        Command::Quantize(args) => pvtrack_std::quantize::run_quantize(&args),
         Command::Replay(args) => pvtrack_std::replay::run_replay(&args),
         Command::Live(args) => pvtrack_std::replay::run_live(&args),
         Command::Decode(args) => pvtrack_std::lidar::decode_cmd::run(&args),

@@ -27,6 +27,8 @@ pub enum NetworkError {
         /// Bytes needed.
         needed: usize,
     },
+    /// The weights writer was asked to quantize a weight that is not finite.
+    NotQuantizable,
 }
 
 impl From<WeightsError> for NetworkError {
@@ -61,6 +63,7 @@ impl fmt::Display for NetworkError {
             Self::BufferTooSmall { needed } => {
                 write!(f, "weights buffer too small: {needed} bytes needed")
             }
+            Self::NotQuantizable => f.write_str("a linear weight to quantize is not finite"),
         }
     }
 }

@@ -37,6 +37,9 @@ pub(crate) struct FusionInput<'a> {
 }
 
 impl<'w> Fusion<'w> {
+    // Not inlined (nor the other branches' `load`): inlined, `Network::load` held every
+    // branch's temporaries at once, 8 KiB of the firmware's stack.
+    #[inline(never)]
     pub(crate) fn load<C>(l: &Loader<'_, 'w, C>) -> Result<Self, NetworkError> {
         Ok(Self {
             point: l.linear("fusion.point")?,

@@ -45,6 +45,9 @@ pub(crate) struct HpnInput<'a> {
 }
 
 impl<'w> Hpn<'w> {
+    // Not inlined (nor the other branches' `load`): inlined, `Network::load` held every
+    // branch's temporaries at once, 8 KiB of the firmware's stack.
+    #[inline(never)]
     pub(crate) fn load<C>(l: &Loader<'_, 'w, C>) -> Result<Self, NetworkError> {
         Ok(Self {
             seed: [l.linear("hpn.seed.0")?, l.linear("hpn.seed.1")?],

@@ -16,6 +16,7 @@
 //! Every attention uses [`ATTENTION_TEMPERATURE`]; ReLU follows every hidden linear layer and
 //! every video convolution (see each branch's module for the exact sequence).
 
+use pvtrack_nn::weights::Dtype;
 use pvtrack_nn::{
     AttentionBlock, Conv3x3, Depthwise3x3, LayerNorm, Linear, OffsetAttention, Shape, Tensor,
     Weights,
@@ -216,6 +217,24 @@ const fn kind_parameters(kind: LayerKind) -> usize {
     }
 }
 
+/// Floats of the largest tensor of a layer of `kind`.
+pub(crate) const fn largest_tensor_of(kind: LayerKind) -> usize {
+    match kind {
+        LayerKind::Linear { inp, out } => inp * out,
+        LayerKind::Conv { inp, out } => 9 * inp * out,
+        LayerKind::Depthwise { c } => 9 * c,
+        LayerKind::Embedding { rows, cols } => rows * cols,
+        LayerKind::Attention { c, .. } => c * c,
+        LayerKind::Block { c, hidden, .. } => {
+            if c > hidden {
+                c * c
+            } else {
+                c * hidden
+            }
+        }
+    }
+}
+
 /// Parameters of the whole model.
 pub const fn parameter_count() -> usize {
     let mut total = 0;
@@ -246,27 +265,50 @@ fn join(parts: &[&str]) -> TensorName {
     name
 }
 
-/// Calls `visit(name, shape)` for every tensor of `kind` under `prefix`.
-fn visit_kind(prefix: &str, kind: LayerKind, visit: &mut impl FnMut(&str, Shape)) {
+/// What a tensor is to the model, where the precision of its storage may differ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TensorRole {
+    /// The `[out, in]` weights of a linear layer (including attention projections and FFNs):
+    /// f32 or int8 with a scale per output.
+    LinearWeight,
+    /// Everything else (biases, norms, convolutions, embeddings): always f32.
+    Other,
+}
+
+/// Calls `visit(name, shape, role)` for every tensor of `kind` under `prefix`.
+fn visit_kind(prefix: &str, kind: LayerKind, visit: &mut impl FnMut(&str, Shape, TensorRole)) {
+    use TensorRole::{LinearWeight, Other};
     let mut linear = |sub: &str, inp: usize, out: usize| {
-        visit(&join(&[prefix, sub, "weight"]), Shape::of([out, inp]));
-        visit(&join(&[prefix, sub, "bias"]), Shape::of([out]));
+        visit(
+            &join(&[prefix, sub, "weight"]),
+            Shape::of([out, inp]),
+            LinearWeight,
+        );
+        visit(&join(&[prefix, sub, "bias"]), Shape::of([out]), Other);
     };
     match kind {
         LayerKind::Linear { inp, out } => {
-            visit(&join(&[prefix, "weight"]), Shape::of([out, inp]));
-            visit(&join(&[prefix, "bias"]), Shape::of([out]));
+            visit(
+                &join(&[prefix, "weight"]),
+                Shape::of([out, inp]),
+                LinearWeight,
+            );
+            visit(&join(&[prefix, "bias"]), Shape::of([out]), Other);
         }
         LayerKind::Conv { inp, out } => {
-            visit(&join(&[prefix, "weight"]), Shape::of([3, 3, inp, out]));
-            visit(&join(&[prefix, "bias"]), Shape::of([out]));
+            visit(
+                &join(&[prefix, "weight"]),
+                Shape::of([3, 3, inp, out]),
+                Other,
+            );
+            visit(&join(&[prefix, "bias"]), Shape::of([out]), Other);
         }
         LayerKind::Depthwise { c } => {
-            visit(&join(&[prefix, "weight"]), Shape::of([3, 3, c]));
-            visit(&join(&[prefix, "bias"]), Shape::of([c]));
+            visit(&join(&[prefix, "weight"]), Shape::of([3, 3, c]), Other);
+            visit(&join(&[prefix, "bias"]), Shape::of([c]), Other);
         }
         LayerKind::Embedding { rows, cols } => {
-            visit(&join(&[prefix, "weight"]), Shape::of([rows, cols]));
+            visit(&join(&[prefix, "weight"]), Shape::of([rows, cols]), Other);
         }
         LayerKind::Attention { c, .. } => {
             for part in ATTENTION_PARTS {
@@ -280,8 +322,8 @@ fn visit_kind(prefix: &str, kind: LayerKind, visit: &mut impl FnMut(&str, Shape)
             linear("ffn_in", c, hidden);
             linear("ffn_out", hidden, c);
             for norm in ["norm_attention", "norm_ffn"] {
-                visit(&join(&[prefix, norm, "gamma"]), Shape::of([c]));
-                visit(&join(&[prefix, norm, "beta"]), Shape::of([c]));
+                visit(&join(&[prefix, norm, "gamma"]), Shape::of([c]), Other);
+                visit(&join(&[prefix, norm, "beta"]), Shape::of([c]), Other);
             }
         }
     }
@@ -290,6 +332,11 @@ fn visit_kind(prefix: &str, kind: LayerKind, visit: &mut impl FnMut(&str, Shape)
 /// Calls `visit(name, shape)` for every tensor the model expects, in [`LAYERS`] order: what the
 /// trainer writes into a container.
 pub fn for_each_tensor(mut visit: impl FnMut(&str, Shape)) {
+    for_each_tensor_with_role(|name, shape, _| visit(name, shape));
+}
+
+/// [`for_each_tensor`] with each tensor's [`TensorRole`].
+pub fn for_each_tensor_with_role(mut visit: impl FnMut(&str, Shape, TensorRole)) {
     for (name, kind) in LAYERS.iter() {
         visit_kind(name, *kind, &mut visit);
     }
@@ -330,9 +377,15 @@ impl<'w, C> Loader<'_, 'w, C> {
         let mut bias_name = weight_name.clone();
         let _ = weight_name.push_str(".weight");
         let _ = bias_name.push_str(".bias");
-        let weight = self.tensor(&weight_name, Shape::of([out, inp]))?;
+        let shape = Shape::of([out, inp]);
         let bias = self.tensor(&bias_name, Shape::of([out]))?;
-        Ok(Linear::new(weight, bias)?)
+        // Any linear layer's weights may be int8 (`pvtrack quantize`); everything else is f32.
+        Ok(match self.weights.dtype(&weight_name, shape)? {
+            Dtype::I8PerRow => {
+                Linear::quantized(self.weights.quantized(&weight_name, shape)?, bias)?
+            }
+            Dtype::F32 => Linear::new(self.tensor(&weight_name, shape)?, bias)?,
+        })
     }
 
     fn norm(&self, prefix: &str, part: &str, c: usize) -> Result<LayerNorm<'w>, NetworkError> {

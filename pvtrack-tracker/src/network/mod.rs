@@ -18,8 +18,14 @@ pub mod view;
 mod writer;
 
 pub use error::NetworkError;
-pub use layers::{for_each_tensor, macs_per_frame, parameter_count, tensor_count};
-pub use writer::{container_len, random_init, write_container};
+pub use layers::{
+    for_each_tensor, for_each_tensor_with_role, macs_per_frame, parameter_count, tensor_count,
+    TensorRole,
+};
+pub use writer::{
+    container_len, largest_tensor, quantize_container, random_init, write_container,
+    write_container_as, KEEP_F32,
+};
 
 use pvtrack_geometry::Point;
 use pvtrack_nn::{Arena, Weights};
@@ -162,7 +168,7 @@ impl<'w> Network<'w> {
         let mut check = Ok(());
         for_each_tensor(|name, shape| {
             if check.is_ok() {
-                check = weights.tensor(name, shape).map(|_| ());
+                check = weights.dtype(name, shape).map(|_| ());
             }
         });
         check?;

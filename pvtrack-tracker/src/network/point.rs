@@ -24,6 +24,9 @@ pub(crate) struct PointBranch<'w> {
 }
 
 impl<'w> PointBranch<'w> {
+    // Not inlined (nor the other branches' `load`): inlined, `Network::load` held every
+    // branch's temporaries at once, 8 KiB of the firmware's stack.
+    #[inline(never)]
     pub(crate) fn load<C>(l: &Loader<'_, 'w, C>) -> Result<Self, NetworkError> {
         Ok(Self {
             mlp: MiniPointNet::new([l.linear("point.mlp.0")?, l.linear("point.mlp.1")?])?,

@@ -33,6 +33,9 @@ const NAMES: [[&str; 2]; 3] = [
 const _: () = assert!(NAMES.len() == SPVT_LAYERS, "one name pair per SPVT layer");
 
 impl<'w> Spvt<'w> {
+    // Not inlined (nor the other branches' `load`): inlined, `Network::load` held every
+    // branch's temporaries at once, 8 KiB of the firmware's stack.
+    #[inline(never)]
     pub(crate) fn load<C>(l: &Loader<'_, 'w, C>) -> Result<Self, NetworkError> {
         let first = [l.block(NAMES[0][0])?, l.block(NAMES[0][1])?];
         let mut layers = [first; SPVT_LAYERS];

@@ -29,6 +29,9 @@ pub(crate) struct VideoBranch<'w> {
 }
 
 impl<'w> VideoBranch<'w> {
+    // Not inlined (nor the other branches' `load`): inlined, `Network::load` held every
+    // branch's temporaries at once, 8 KiB of the firmware's stack.
+    #[inline(never)]
     pub(crate) fn load<C>(l: &Loader<'_, 'w, C>) -> Result<Self, NetworkError> {
         Ok(Self {
             stem: l.conv("video.stem")?,

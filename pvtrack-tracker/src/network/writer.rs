@@ -4,40 +4,74 @@
 
 use pvtrack_nn::crc32::crc32;
 use pvtrack_nn::weights::{
-    data_start, Header, TensorEntry, CRC_LEN, FORMAT_VERSION, MAGIC, PRELUDE_LEN,
+    data_start, Dtype, Header, TensorEntry, CRC_LEN, FORMAT_VERSION, MAGIC, PRELUDE_LEN,
 };
 
-use super::layers::{for_each_tensor, TensorName, MAX_TENSOR_NAME};
+use super::layers::{for_each_tensor_with_role, TensorName, TensorRole, MAX_TENSOR_NAME};
 use super::{parameter_count, ModelConfig, NetworkError};
+use crate::config::*;
 use pvtrack_nn::config::{MAX_RANK, MAX_TENSORS};
-use pvtrack_nn::Shape;
+use pvtrack_nn::quant::quantize_row;
+use pvtrack_nn::{Shape, Weights};
 
-/// Upper bound of the encoded header: the config and, per tensor, a name, a shape and an offset
-/// (postcard varints of at most 5 bytes).
-const HEADER_CAPACITY: usize = 128 + MAX_TENSORS * (MAX_TENSOR_NAME + 1 + 1 + 5 * MAX_RANK + 5);
+/// The widest linear layer input: a row quantized at once fits a stack buffer this long.
+const MAX_LINEAR_INPUT: usize = 128;
+const _: () = assert!(
+    super::layers::SEED_INPUT <= MAX_LINEAR_INPUT
+        && super::layers::PROPOSAL_INPUT <= MAX_LINEAR_INPUT
+        && SPVT_FFN_HIDDEN <= MAX_LINEAR_INPUT
+        && POINT_FFN_HIDDEN <= MAX_LINEAR_INPUT
+        && PROPOSAL_HIDDEN <= MAX_LINEAR_INPUT
+        && SEED_HIDDEN <= MAX_LINEAR_INPUT
+        && POINT_HIDDEN <= MAX_LINEAR_INPUT
+        && POINT_CHANNELS <= MAX_LINEAR_INPUT
+        && BLOCK_CHANNELS <= MAX_LINEAR_INPUT
+        && TOKEN_CHANNELS <= MAX_LINEAR_INPUT,
+    "a linear layer's input row must fit MAX_LINEAR_INPUT"
+);
+
+/// Upper bound of the encoded header: the config and, per tensor, a name, a shape, an offset
+/// (postcard varints of at most 5 bytes) and a dtype (one byte).
+const HEADER_CAPACITY: usize = 128 + MAX_TENSORS * (MAX_TENSOR_NAME + 1 + 1 + 5 * MAX_RANK + 5 + 1);
 
 /// Bytes that always suffice for [`write_container`].
 pub const fn container_len() -> usize {
     PRELUDE_LEN + HEADER_CAPACITY + 4 + 4 * parameter_count() + CRC_LEN
 }
 
-/// Writes the container into `out` with `value(name, shape, i)` as element `i` (row-major) of
-/// tensor `name`, and answers its length.
+/// Writes the f32 container into `out` with `value(name, shape, i)` as element `i` (row-major)
+/// of tensor `name`, and answers its length.
 pub fn write_container(
     out: &mut [u8],
+    value: impl FnMut(&str, &Shape, usize) -> f32,
+) -> Result<usize, NetworkError> {
+    write_container_as(out, |_| false, value)
+}
+
+/// [`write_container`] with the weights of the linear layers ([`TensorRole::LinearWeight`])
+/// named by `int8` stored as int8, a scale per output channel (quantized row by row with
+/// `pvtrack_nn::quant::quantize_row`); every other tensor stays f32. Fails with
+/// [`NetworkError::NotQuantizable`] on a weight to quantize that is not finite.
+pub fn write_container_as(
+    out: &mut [u8],
+    int8: impl Fn(&str) -> bool,
     mut value: impl FnMut(&str, &Shape, usize) -> f32,
 ) -> Result<usize, NetworkError> {
-    let mut names: heapless::Vec<(TensorName, heapless::Vec<u32, MAX_RANK>), MAX_TENSORS> =
-        heapless::Vec::new();
+    type Row = (TensorName, heapless::Vec<u32, MAX_RANK>, Dtype);
+    let mut names: heapless::Vec<Row, MAX_TENSORS> = heapless::Vec::new();
     let mut overflow = false;
-    for_each_tensor(|name, shape| {
+    for_each_tensor_with_role(|name, shape, role| {
         let mut dims = heapless::Vec::new();
         for &d in shape.dims() {
             overflow |= dims.push(d as u32).is_err();
         }
         let mut owned = TensorName::new();
         overflow |= owned.push_str(name).is_err();
-        overflow |= names.push((owned, dims)).is_err();
+        let dtype = match role {
+            TensorRole::LinearWeight if int8(name) => Dtype::I8PerRow,
+            _ => Dtype::F32,
+        };
+        overflow |= names.push((owned, dims, dtype)).is_err();
     });
     if overflow {
         return Err(NetworkError::UnknownLayer);
@@ -47,14 +81,19 @@ pub fn write_container(
         tensors: heapless::Vec::<TensorEntry<'_>, MAX_TENSORS>::new(),
     };
     let mut offset = 0u32;
-    for (name, dims) in &names {
+    for (name, dims, dtype) in &names {
         let len: u32 = dims.iter().product();
         let _ = header.tensors.push(TensorEntry {
             name,
             shape: dims.clone(),
             offset,
+            dtype: *dtype,
         });
-        offset += 4 * len;
+        offset += match dtype {
+            Dtype::F32 => 4 * len,
+            // The scales, the codes, and padding so the next tensor is 4-byte aligned.
+            Dtype::I8PerRow => (4 * dims.first().copied().unwrap_or(1) + len).div_ceil(4) * 4,
+        };
     }
     let data_len = offset as usize;
     let too_small = NetworkError::BufferTooSmall {
@@ -75,17 +114,110 @@ pub fn write_container(
     out[4..8].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
     out[8..12].copy_from_slice(&(header_len as u32).to_le_bytes());
     out[PRELUDE_LEN + header_len..start].fill(0);
+    // Padding after int8 tensors stays zero.
+    out[start..start + data_len].fill(0);
     for entry in &header.tensors {
         let shape = entry.shape();
         let len = shape.checked_len().unwrap_or(0);
         let at = start + entry.offset as usize;
-        for (i, word) in out[at..at + 4 * len].chunks_exact_mut(4).enumerate() {
-            word.copy_from_slice(&value(entry.name, &shape, i).to_le_bytes());
+        match entry.dtype {
+            Dtype::F32 => {
+                for (i, word) in out[at..at + 4 * len].chunks_exact_mut(4).enumerate() {
+                    word.copy_from_slice(&value(entry.name, &shape, i).to_le_bytes());
+                }
+            }
+            Dtype::I8PerRow => {
+                let [rows, cols] = [0, 1].map(|axis| shape.dims().get(axis).copied().unwrap_or(0));
+                let (scales, codes) = out[at..].split_at_mut(4 * rows);
+                write_quantized(entry.name, &shape, &mut value, scales, &mut codes[..len])?;
+                debug_assert_eq!(len, rows * cols);
+            }
         }
     }
     let crc = crc32(&out[..start + data_len]);
     out[start + data_len..total].copy_from_slice(&crc.to_le_bytes());
     Ok(total)
+}
+
+/// Name prefixes of the linear layers a quantized model keeps f32 (`pvtrack quantize`'s
+/// default): the HPN, 5 % of the weights. Quantized too, it costs 4 Success points on the
+/// robot validation scenes; every other layer together, under 1 (README, "int8").
+pub const KEEP_F32: &[&str] = &["hpn."];
+
+/// The largest tensor of the model, in floats: what [`quantize_container`]'s scratch must hold.
+pub const fn largest_tensor() -> usize {
+    let mut largest = 0;
+    let mut i = 0;
+    while i < super::layers::LAYERS.len() {
+        let len = super::layers::largest_tensor_of(super::layers::LAYERS[i].1);
+        if len > largest {
+            largest = len;
+        }
+        i += 1;
+    }
+    largest
+}
+
+/// Rewrites the container `weights` into `out` with every linear layer's weights int8 except
+/// those `keep_f32` names (already int8 ones are read dequantized, so quantizing twice moves no
+/// weight). `scratch` holds one tensor at a time: [`largest_tensor`] floats.
+pub fn quantize_container(
+    weights: &Weights<'_, ModelConfig>,
+    keep_f32: impl Fn(&str) -> bool,
+    scratch: &mut [f32],
+    out: &mut [u8],
+) -> Result<usize, NetworkError> {
+    let mut current: Option<TensorName> = None;
+    let mut failure = None;
+    let len = write_container_as(
+        out,
+        |name| !keep_f32(name),
+        |name, shape, i| {
+            if current.as_deref() != Some(name) {
+                let mut owned = TensorName::new();
+                let _ = owned.push_str(name);
+                current = Some(owned);
+                if let Err(e) = weights.copy_tensor(name, *shape, scratch) {
+                    failure.get_or_insert(e);
+                }
+            }
+            scratch.get(i).copied().unwrap_or(f32::NAN)
+        },
+    );
+    match failure {
+        Some(e) => Err(e.into()),
+        None => len,
+    }
+}
+
+/// Quantizes the `[rows, cols]` tensor `name` row by row: `scales` gets one f32 (little-endian)
+/// per row, `codes` the int8 codes row-major.
+fn write_quantized(
+    name: &str,
+    shape: &Shape,
+    value: &mut impl FnMut(&str, &Shape, usize) -> f32,
+    scales: &mut [u8],
+    codes: &mut [u8],
+) -> Result<(), NetworkError> {
+    let cols = shape.dims().get(1).copied().unwrap_or(0);
+    if cols == 0 || cols > MAX_LINEAR_INPUT {
+        return Err(NetworkError::NotQuantizable);
+    }
+    let mut row = [0.0f32; MAX_LINEAR_INPUT];
+    let mut row_codes = [0i8; MAX_LINEAR_INPUT];
+    let rows = codes.chunks_exact_mut(cols).zip(scales.chunks_exact_mut(4));
+    for (r, (codes, scale)) in rows.enumerate() {
+        for (c, w) in row[..cols].iter_mut().enumerate() {
+            *w = value(name, shape, r * cols + c);
+        }
+        let s = quantize_row(&row[..cols], &mut row_codes[..cols])
+            .map_err(|_| NetworkError::NotQuantizable)?;
+        scale.copy_from_slice(&s.to_le_bytes());
+        for (byte, &q) in codes.iter_mut().zip(&row_codes[..cols]) {
+            *byte = q as u8;
+        }
+    }
+    Ok(())
 }
 
 /// A deterministic initialisation as torch's defaults: weights uniform in `±1/√fan_in`, biases

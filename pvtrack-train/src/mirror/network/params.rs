@@ -20,17 +20,21 @@ pub struct Parameters {
 }
 
 impl Parameters {
-    /// Reads a weights container. It passes exactly the checks of `Network::load` (magic, CRC,
-    /// this build's `ModelConfig`, every name and shape, no extra tensor), so a file that loads
-    /// here loads into the firmware too.
+    /// Reads a weights container, f32 or int8. It passes exactly the checks of `Network::load`
+    /// (magic, CRC, this build's `ModelConfig`, every name and shape, no extra tensor), so a file
+    /// that loads here loads into the firmware too.
     pub fn from_container(bytes: &[u8]) -> Result<Self, MirrorError> {
         let aligned = AlignedBytes::new(bytes);
         let weights: Weights<'_, ModelConfig> =
             Weights::open(aligned.as_bytes()).map_err(NetworkError::from)?;
         Network::load(&weights)?;
+        // Int8 weights come out dequantized: the values the no_std kernels compute with.
         Self::build(|name, shape| {
-            let t = weights.tensor(name, shape).map_err(NetworkError::from)?;
-            Ok(t.data().to_vec())
+            let mut values = vec![0.0; shape.checked_len().unwrap_or(0)];
+            weights
+                .copy_tensor(name, shape, &mut values)
+                .map_err(NetworkError::from)?;
+            Ok(values)
         })
     }
 
