@@ -19,7 +19,10 @@
 //! Int8 weights ([`WeightRows::I8`]) are dequantized as they are packed, so the tile kernels
 //! only ever see `f32` and an int8 layer costs one conversion per weight per call.
 
-use crate::quant::{pack_panel_i8, WeightRows};
+#[cfg(target_arch = "x86_64")]
+use crate::pack::pack_panel_avx;
+use crate::pack::{pack_panel, PackPanel};
+use crate::quant::WeightRows;
 
 /// Input rows per tile on the SSE and scalar paths.
 const TILE_ROWS: usize = 4;
@@ -496,135 +499,6 @@ fn ragged_tile<const R: usize>(
     for (t, acc_row) in acc.iter().enumerate().take(live) {
         let out_row = &mut output[(r0 + t) * out_f..][..out_f];
         out_row[o0..o0 + cols].copy_from_slice(&acc_row[..cols]);
-    }
-}
-
-/// Packs `weight[o0 + j][k0 + i]` into `panel[i][j]` for `i < depth`, `j < TILE_COLS`;
-/// columns past `cols` (past `out_f`) get zero weights, their sums are never stored.
-#[inline(always)]
-fn pack_panel(
-    panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
-    weight: WeightRows<'_>,
-    in_f: usize,
-    o0: usize,
-    cols: usize,
-    k0: usize,
-    depth: usize,
-) {
-    let weight = match weight {
-        WeightRows::F32(weight) => weight,
-        WeightRows::I8 { values, scales } => {
-            pack_panel_i8(panel, values, scales, in_f, o0, cols, k0, depth);
-            return;
-        }
-    };
-    let panel = &mut panel[..depth * TILE_COLS];
-    if cols == TILE_COLS {
-        // A full tile: eight weight rows read side by side, no clamp or mask per element.
-        let rows: [&[f32]; TILE_COLS] =
-            core::array::from_fn(|j| &weight[(o0 + j) * in_f + k0..][..depth]);
-        for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
-            for (p, row) in packed.iter_mut().zip(&rows) {
-                *p = row[i];
-            }
-        }
-        return;
-    }
-    for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
-        for (j, p) in packed.iter_mut().enumerate() {
-            *p = if j < cols {
-                weight[(o0 + j) * in_f + k0 + i]
-            } else {
-                0.0
-            };
-        }
-    }
-}
-
-/// A panel packer: [`pack_panel`] or, with AVX, [`pack_panel_avx`] (unsafe: it needs AVX).
-type PackPanel = unsafe fn(
-    &mut [f32; TILE_COLS * PANEL_DEPTH],
-    WeightRows<'_>,
-    usize,
-    usize,
-    usize,
-    usize,
-    usize,
-);
-
-/// [`pack_panel`] for AVX: full tiles are packed eight inputs at a time by an 8×8 register
-/// transpose (eight row loads, 24 shuffles, eight stores) instead of 64 scalar moves; the
-/// packing was 5 % of a network forward. The same panel, bit for bit.
-///
-/// # Safety
-/// The CPU must support AVX; the arguments as [`pack_panel`]'s.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn pack_panel_avx(
-    panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
-    weight: WeightRows<'_>,
-    in_f: usize,
-    o0: usize,
-    cols: usize,
-    k0: usize,
-    depth: usize,
-) {
-    use core::arch::x86_64::{
-        _mm256_loadu_ps, _mm256_permute2f128_ps, _mm256_shuffle_ps, _mm256_storeu_ps,
-        _mm256_unpackhi_ps, _mm256_unpacklo_ps,
-    };
-    let weight = match weight {
-        WeightRows::F32(weight) if cols == TILE_COLS => weight,
-        // Int8 rows are converted element by element, ragged tiles clamped: the scalar packer.
-        _ => {
-            pack_panel(panel, weight, in_f, o0, cols, k0, depth);
-            return;
-        }
-    };
-    let rows: [&[f32]; TILE_COLS] =
-        core::array::from_fn(|j| &weight[(o0 + j) * in_f + k0..][..depth]);
-    let blocks = depth / 8;
-    for b in 0..blocks {
-        let i = b * 8;
-        // SAFETY: i + 8 <= depth = every row's length, and the panel holds depth · 8 floats,
-        // so rows (i..i+8) and panel rows (i..i+8) are in bounds; AVX is present.
-        unsafe {
-            let r: [_; 8] = core::array::from_fn(|j| _mm256_loadu_ps(rows[j].as_ptr().add(i)));
-            let t0 = _mm256_unpacklo_ps(r[0], r[1]);
-            let t1 = _mm256_unpackhi_ps(r[0], r[1]);
-            let t2 = _mm256_unpacklo_ps(r[2], r[3]);
-            let t3 = _mm256_unpackhi_ps(r[2], r[3]);
-            let t4 = _mm256_unpacklo_ps(r[4], r[5]);
-            let t5 = _mm256_unpackhi_ps(r[4], r[5]);
-            let t6 = _mm256_unpacklo_ps(r[6], r[7]);
-            let t7 = _mm256_unpackhi_ps(r[6], r[7]);
-            let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
-            let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
-            let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
-            let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
-            let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
-            let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
-            let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
-            let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
-            let columns = [
-                _mm256_permute2f128_ps::<0x20>(u0, u4),
-                _mm256_permute2f128_ps::<0x20>(u1, u5),
-                _mm256_permute2f128_ps::<0x20>(u2, u6),
-                _mm256_permute2f128_ps::<0x20>(u3, u7),
-                _mm256_permute2f128_ps::<0x31>(u0, u4),
-                _mm256_permute2f128_ps::<0x31>(u1, u5),
-                _mm256_permute2f128_ps::<0x31>(u2, u6),
-                _mm256_permute2f128_ps::<0x31>(u3, u7),
-            ];
-            for (c, v) in columns.iter().enumerate() {
-                _mm256_storeu_ps(panel.as_mut_ptr().add((i + c) * TILE_COLS), *v);
-            }
-        }
-    }
-    for i in blocks * 8..depth {
-        for (j, row) in rows.iter().enumerate() {
-            panel[i * TILE_COLS + j] = row[i];
-        }
     }
 }
 

@@ -20,6 +20,7 @@ pub mod exp;
 mod gemm;
 pub mod linear;
 pub mod norm;
+mod pack;
 pub mod pointnet;
 pub mod quant;
 pub mod resample;

@@ -8,7 +8,6 @@
 //! are the dequantized values, on every target.
 
 use crate::error::NnError;
-use crate::gemm::{PANEL_DEPTH, TILE_COLS};
 use crate::tensor::{dims_of, Shape};
 
 /// Largest magnitude of a quantized value.
@@ -133,44 +132,6 @@ pub enum WeightRows<'a> {
         /// One scale per row.
         scales: &'a [f32],
     },
-}
-
-/// [`crate::gemm`]'s panel packer for int8 rows: `panel[i][j]` is `weight[o0 + j][k0 + i]`
-/// dequantized, for `i < depth`, `j < TILE_COLS`; columns past `cols` get zero weights. The
-/// caller guarantees `values` holds the `[out, in_f]` codes and `scales` one scale per row.
-#[allow(clippy::too_many_arguments)]
-#[inline(never)]
-pub(crate) fn pack_panel_i8(
-    panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
-    values: &[i8],
-    scales: &[f32],
-    in_f: usize,
-    o0: usize,
-    cols: usize,
-    k0: usize,
-    depth: usize,
-) {
-    let panel = &mut panel[..depth * TILE_COLS];
-    if cols == TILE_COLS {
-        let rows: [&[i8]; TILE_COLS] =
-            core::array::from_fn(|j| &values[(o0 + j) * in_f + k0..][..depth]);
-        let row_scales: [f32; TILE_COLS] = core::array::from_fn(|j| scales[o0 + j]);
-        for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
-            for ((p, row), &scale) in packed.iter_mut().zip(&rows).zip(&row_scales) {
-                *p = dequantize(row[i], scale);
-            }
-        }
-        return;
-    }
-    for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
-        for (j, p) in packed.iter_mut().enumerate() {
-            *p = if j < cols {
-                dequantize(values[(o0 + j) * in_f + k0 + i], scales[o0 + j])
-            } else {
-                0.0
-            };
-        }
-    }
 }
 
 #[cfg(test)]
