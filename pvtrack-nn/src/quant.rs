@@ -137,6 +137,39 @@ pub enum WeightRows<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Any finite row: codes in ±127 with the largest magnitude at 127, every weight within
+        /// half a step of its code (up to the float rounding of `w / scale`), signs kept, and
+        /// quantizing the dequantized row gives the same codes.
+        #[test]
+        fn quantizing_rounds_to_the_nearest_step(
+            row in proptest::collection::vec(-1e6f32..1e6, 1..96),
+            magnitude in -30i32..30,
+        ) {
+            let row: Vec<f32> = row.iter().map(|w| w * libm::powf(2.0, magnitude as f32)).collect();
+            let mut codes = vec![0i8; row.len()];
+            let scale = quantize_row(&row, &mut codes).unwrap();
+            let max = row.iter().fold(0.0f32, |m, w| m.max(w.abs()));
+            prop_assert!(scale >= 0.0 && scale.is_finite());
+            if scale == 0.0 {
+                prop_assert!(codes.iter().all(|&q| q == 0));
+                return Ok(());
+            }
+            prop_assert!(codes.iter().all(|&q| q != i8::MIN));
+            prop_assert_eq!(codes.iter().map(|q| q.unsigned_abs()).max(), Some(127));
+            for (&w, &q) in row.iter().zip(&codes) {
+                let error = (w - dequantize(q, scale)).abs();
+                prop_assert!(error <= 0.5 * scale + 1e-6 * max, "{} {} {}", w, q, scale);
+                prop_assert!(q == 0 || (q > 0) == (w > 0.0));
+            }
+            let again: Vec<f32> = codes.iter().map(|&q| dequantize(q, scale)).collect();
+            let mut codes_again = vec![0i8; row.len()];
+            quantize_row(&again, &mut codes_again).unwrap();
+            prop_assert_eq!(codes_again, codes);
+        }
+    }
 
     #[test]
     fn every_value_is_within_half_a_step_of_its_code() {
