@@ -217,6 +217,31 @@ const fn kind_parameters(kind: LayerKind) -> usize {
     }
 }
 
+/// The widest input of any linear layer (attention projections and FFNs included).
+pub(crate) const fn widest_linear_input() -> usize {
+    let mut widest = 0;
+    let mut i = 0;
+    while i < LAYERS.len() {
+        let inp = match LAYERS[i].1 {
+            LayerKind::Linear { inp, .. } => inp,
+            LayerKind::Attention { c, .. } => c,
+            LayerKind::Block { c, hidden, .. } => {
+                if c > hidden {
+                    c
+                } else {
+                    hidden
+                }
+            }
+            _ => 0,
+        };
+        if inp > widest {
+            widest = inp;
+        }
+        i += 1;
+    }
+    widest
+}
+
 /// Floats of the largest tensor of a layer of `kind`.
 pub(crate) const fn largest_tensor_of(kind: LayerKind) -> usize {
     match kind {

@@ -1,6 +1,7 @@
 //! Writes a weights container for this model into a caller-owned buffer (no allocation), in the
-//! layout `pvtrack_nn::weights` reads. The trainer has its own std writer; this one serves
-//! firmware self-tests, benches and tests with generated weights.
+//! layout `pvtrack_nn::weights` reads: the trainer's export, `pvtrack quantize`, and generated
+//! weights for firmware self-tests, benches and tests. (pvtrack-train's `WeightsWriter` writes
+//! containers of arbitrary tensors, for the format's own tests.)
 
 use pvtrack_nn::crc32::crc32;
 use pvtrack_nn::weights::{
@@ -9,7 +10,6 @@ use pvtrack_nn::weights::{
 
 use super::layers::{for_each_tensor_with_role, TensorName, TensorRole, MAX_TENSOR_NAME};
 use super::{parameter_count, ModelConfig, NetworkError};
-use crate::config::*;
 use pvtrack_nn::config::{MAX_RANK, MAX_TENSORS};
 use pvtrack_nn::quant::quantize_row;
 use pvtrack_nn::{Shape, Weights};
@@ -17,16 +17,7 @@ use pvtrack_nn::{Shape, Weights};
 /// The widest linear layer input: a row quantized at once fits a stack buffer this long.
 const MAX_LINEAR_INPUT: usize = 128;
 const _: () = assert!(
-    super::layers::SEED_INPUT <= MAX_LINEAR_INPUT
-        && super::layers::PROPOSAL_INPUT <= MAX_LINEAR_INPUT
-        && SPVT_FFN_HIDDEN <= MAX_LINEAR_INPUT
-        && POINT_FFN_HIDDEN <= MAX_LINEAR_INPUT
-        && PROPOSAL_HIDDEN <= MAX_LINEAR_INPUT
-        && SEED_HIDDEN <= MAX_LINEAR_INPUT
-        && POINT_HIDDEN <= MAX_LINEAR_INPUT
-        && POINT_CHANNELS <= MAX_LINEAR_INPUT
-        && BLOCK_CHANNELS <= MAX_LINEAR_INPUT
-        && TOKEN_CHANNELS <= MAX_LINEAR_INPUT,
+    super::layers::widest_linear_input() <= MAX_LINEAR_INPUT,
     "a linear layer's input row must fit MAX_LINEAR_INPUT"
 );
 
@@ -127,10 +118,9 @@ pub fn write_container_as(
                 }
             }
             Dtype::I8PerRow => {
-                let [rows, cols] = [0, 1].map(|axis| shape.dims().get(axis).copied().unwrap_or(0));
+                let rows = shape.dims().first().copied().unwrap_or(0);
                 let (scales, codes) = out[at..].split_at_mut(4 * rows);
                 write_quantized(entry.name, &shape, &mut value, scales, &mut codes[..len])?;
-                debug_assert_eq!(len, rows * cols);
             }
         }
     }
