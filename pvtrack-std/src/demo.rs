@@ -73,6 +73,8 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         category: "Pedestrian".into(),
         tracker: TrackerKind::Pvtrack,
         model: Some(model.clone()),
+        perturb: None,
+        perturb_seed: 1,
         ablate: Vec::new(),
         yaw_gain: None,
         walk_gain: None,

@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use pvtrack_nn::weights::Weights;
-use pvtrack_tracker::network::{ModelConfig, Network, NetworkError};
+use pvtrack_tracker::network::{
+    container_len, largest_tensor, write_container, ModelConfig, Network, NetworkError,
+};
 
 /// A model file's bytes, 4-byte aligned in memory.
 pub struct ModelFile {
@@ -93,6 +95,35 @@ impl ModelFile {
         Network::load(&self.weights()?).map_err(|e| self.invalid(e))
     }
 
+    /// The same model with every weight scaled by `1 + relative · u`, `u` uniform in ±1 and a
+    /// function of `(seed, tensor, index)` only (int8 weights dequantized first; the result is
+    /// f32). A perturbation far below int8's rounding shows how much of an evaluation's figure
+    /// is chance (README, "int8").
+    pub fn perturbed(&self, relative: f32, seed: u64) -> Result<Self, ModelError> {
+        let weights = self.weights()?;
+        let mut out = vec![0u8; container_len()];
+        let mut scratch = vec![0.0; largest_tensor()];
+        let mut current = String::new();
+        let mut failure = None;
+        let len = write_container(&mut out, |name, shape, i| {
+            if name != current {
+                current = name.to_owned();
+                if let Err(e) = weights.copy_tensor(name, *shape, &mut scratch) {
+                    failure.get_or_insert(e);
+                }
+            }
+            let w = scratch.get(i).copied().unwrap_or(f32::NAN);
+            w * (1.0 + relative * unit_noise(seed, name, i))
+        });
+        if let Some(e) = failure {
+            return Err(self.invalid(e.into()));
+        }
+        let len = len.map_err(|e| self.invalid(e))?;
+        let perturbed = Self::from_bytes(&self.path, &out[..len]);
+        perturbed.network()?;
+        Ok(perturbed)
+    }
+
     /// `source` as this file's [`ModelError::Invalid`].
     pub fn invalid(&self, source: NetworkError) -> ModelError {
         ModelError::Invalid {
@@ -100,4 +131,18 @@ impl ModelFile {
             source: Box::new(source),
         }
     }
+}
+
+/// A number uniform in [-1, 1) that depends only on `(seed, name, i)` (FNV-1a of the name, then
+/// SplitMix64's finaliser).
+fn unit_noise(seed: u64, name: &str, i: usize) -> f32 {
+    let mut h = seed ^ 0xCBF2_9CE4_8422_2325;
+    for b in name.bytes() {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01B3);
+    }
+    h ^= (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h = (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    h ^= h >> 31;
+    (h >> 40) as f32 / (1u64 << 23) as f32 - 1.0
 }

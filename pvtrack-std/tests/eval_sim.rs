@@ -42,6 +42,8 @@ fn args(data: &Path) -> EvalArgs {
         category: "Pedestrian".into(),
         tracker: TrackerKind::Baseline,
         model: None,
+        perturb: None,
+        perturb_seed: 1,
         ablate: Vec::new(),
         yaw_gain: None,
         walk_gain: None,

@@ -88,6 +88,14 @@ pub struct EvalArgs {
     /// The weights container for `--tracker pvtrack`.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Scale every weight of the model by `1 + PERTURB · u`, u uniform in ±1 (seeded by
+    /// `--perturb-seed`), for `--tracker pvtrack`: runs with a few seeds at 1e-5 show how much
+    /// of a figure is chance.
+    #[arg(long)]
+    pub perturb: Option<f32>,
+    /// The draw of `--perturb`.
+    #[arg(long, default_value_t = 1)]
+    pub perturb_seed: u64,
     /// Stages to switch off (comma-separated), for `--tracker pvtrack`.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub ablate: Vec<AblationSwitch>,
@@ -290,7 +298,10 @@ pub fn evaluate(
         (Some(path), TrackerKind::Pvtrack) => {
             let m = ModelFile::read(path)?;
             m.network()?; // fail once, up front, on a bad file
-            Some(m)
+            match args.perturb {
+                Some(relative) => Some(m.perturbed(relative, args.perturb_seed)?),
+                None => Some(m),
+            }
         }
         (None, TrackerKind::Pvtrack) => return Err("--tracker pvtrack needs --model FILE".into()),
         _ => None,
