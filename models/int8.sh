@@ -3,7 +3,7 @@
 # is and with five weight perturbations (`pvtrack eval --perturb 1e-5 --perturb-seed 1..5`), on
 # KITTI-resim scene 17 and 21 robot scenes (7 scenarios × seeds 1–3, 100 VLP-16 scans each).
 # Usage: models/int8.sh WORKDIR   (WORKDIR/kitti-val as made by models/train.sh; the robot
-# scenes are simulated into WORKDIR/val/ and WORKDIR/val2/ if missing). About 10 minutes.
+# scenes are simulated into WORKDIR/val/ and WORKDIR/val2/ if missing). About 9 minutes.
 set -euo pipefail
 WORK=${1:?usage: models/int8.sh WORKDIR}
 REPO=$(cd "$(dirname "$0")/.." && pwd)
@@ -34,12 +34,22 @@ run() { # model [perturb seed]: "KITTI-resim Success  robot mean Success"
   done
   echo "$k $(echo "$sum / 21" | bc -l)"
 }
-echo -e "model\tbytes\tKITTI-resim 17\trobot mean\tKITTI mean of 6\trobot mean of 6"
+# Every run on stderr ("model draw: KITTI-resim robot-mean"), the summary on stdout.
+echo -e "model\tbytes\tKITTI-resim 17\trobot mean\tKITTI mean of 6 (range)\trobot mean of 6 (range)"
 for m in "$F32" "$WORK/int8/default.pvw" "$WORK/int8/keep-proposal.pvw" "$WORK/int8/all.pvw"; do
   first=$(run "$m")
+  echo "$(basename "$m") as it is: $first" >&2
   all=$first
-  for seed in 1 2 3 4 5; do all="$all"$'\n'"$(run "$m" $seed)"; done
+  for seed in 1 2 3 4 5; do
+    one=$(run "$m" $seed)
+    echo "$(basename "$m") --perturb-seed $seed: $one" >&2
+    all="$all"$'\n'"$one"
+  done
   echo "$all" | awk -v n="$(basename "$m")" -v b="$(stat -c %s "$m")" -v f="$first" '
-    { k += $1; r += $2 } END { split(f, x, " ");
-      printf "%s\t%d\t%.1f\t%.1f\t%.1f\t%.1f\n", n, b, x[1], x[2], k / NR, r / NR }'
+    NR == 1 { kmin = kmax = $1; rmin = rmax = $2 }
+    { k += $1; r += $2; if ($1 < kmin) kmin = $1; if ($1 > kmax) kmax = $1;
+      if ($2 < rmin) rmin = $2; if ($2 > rmax) rmax = $2 }
+    END { split(f, x, " ");
+      printf "%s\t%d\t%.1f\t%.1f\t%.1f (%.1f–%.1f)\t%.1f (%.1f–%.1f)\n", n, b, x[1], x[2],
+        k / NR, kmin, kmax, r / NR, rmin, rmax }'
 done
