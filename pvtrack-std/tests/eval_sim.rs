@@ -182,3 +182,34 @@ fn pvtrack_runs_every_frame_from_a_model_file_and_refuses_a_corrupt_one() {
     a.model = None;
     assert!(evaluate(&a).unwrap_err().to_string().contains("--model"));
 }
+
+#[test]
+fn perturb_zero_changes_nothing_and_bad_perturbs_are_refused() {
+    let Some(data) = simulated() else { return };
+    let model = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/pvtrack.pvw"
+    ));
+    let mut a = args(&data);
+    a.tracker = TrackerKind::Pvtrack;
+    a.model = Some(model);
+    let (_, plain) = evaluate(&a).unwrap();
+    a.perturb = Some(0.0);
+    let (_, zero) = evaluate(&a).unwrap();
+    assert_eq!(
+        (zero.success, zero.precision),
+        (plain.success, plain.precision)
+    );
+    a.perturb = Some(1e-3);
+    let (_, moved) = evaluate(&a).unwrap();
+    assert!(moved.success.is_finite() && moved.precision.is_finite());
+    for bad in [f32::NAN, -1e-5, 1.0, f32::INFINITY] {
+        a.perturb = Some(bad);
+        let err = evaluate(&a).unwrap_err().to_string();
+        assert!(err.contains("--perturb"), "{err}");
+    }
+    let mut baseline = args(&data);
+    baseline.perturb = Some(1e-5);
+    let err = evaluate(&baseline).unwrap_err().to_string();
+    assert!(err.contains("--tracker pvtrack"), "{err}");
+}

@@ -294,6 +294,14 @@ pub fn evaluate(
         )
         .into());
     }
+    if let Some(relative) = args.perturb {
+        if args.tracker != TrackerKind::Pvtrack {
+            return Err("--perturb scales a model's weights: it needs --tracker pvtrack".into());
+        }
+        if !(0.0..1.0).contains(&relative) {
+            return Err(format!("--perturb {relative}: a fraction in [0, 1) is needed").into());
+        }
+    }
     let model = match (&args.model, args.tracker) {
         (Some(path), TrackerKind::Pvtrack) => {
             let m = ModelFile::read(path)?;
