@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use pvtrack_nn::weights::Weights;
 use pvtrack_tracker::network::{
-    container_len, largest_tensor, write_container, ModelConfig, Network, NetworkError,
+    container_len, largest_tensor, rewrite_container, ModelConfig, Network, NetworkError,
 };
 
 /// A model file's bytes, 4-byte aligned in memory.
@@ -27,6 +27,11 @@ pub enum ModelError {
         /// What the OS said.
         source: std::io::Error,
     },
+    /// A perturbation outside [0, 1) (or NaN) was asked for.
+    BadPerturbation {
+        /// The fraction asked for.
+        relative: f32,
+    },
     /// The bytes are not a model this build can run.
     Invalid {
         /// The file.
@@ -40,6 +45,9 @@ impl std::fmt::Display for ModelError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            Self::BadPerturbation { relative } => {
+                write!(f, "perturbation {relative} is not a fraction in [0, 1)")
+            }
             Self::Invalid { path, source } => write!(
                 f,
                 "{}: not a usable PVTrack model: {source}",
@@ -100,25 +108,15 @@ impl ModelFile {
     /// f32). A perturbation far below int8's rounding shows how much of an evaluation's figure
     /// is chance (README, "int8").
     pub fn perturbed(&self, relative: f32, seed: u64) -> Result<Self, ModelError> {
+        if !(0.0..1.0).contains(&relative) {
+            return Err(ModelError::BadPerturbation { relative });
+        }
         let weights = self.weights()?;
         let mut out = vec![0u8; container_len()];
         let mut scratch = vec![0.0; largest_tensor()];
-        let mut current = String::new();
-        let mut failure = None;
-        let len = write_container(&mut out, |name, shape, i| {
-            if name != current {
-                current = name.to_owned();
-                if let Err(e) = weights.copy_tensor(name, *shape, &mut scratch) {
-                    failure.get_or_insert(e);
-                }
-            }
-            let w = scratch.get(i).copied().unwrap_or(f32::NAN);
-            w * (1.0 + relative * unit_noise(seed, name, i))
-        });
-        if let Some(e) = failure {
-            return Err(self.invalid(e.into()));
-        }
-        let len = len.map_err(|e| self.invalid(e))?;
+        let noise = |name: &str, i, w: f32| w * (1.0 + relative * unit_noise(seed, name, i));
+        let len = rewrite_container(&weights, |_| false, noise, &mut scratch, &mut out)
+            .map_err(|e| self.invalid(e))?;
         let perturbed = Self::from_bytes(&self.path, &out[..len]);
         perturbed.network()?;
         Ok(perturbed)

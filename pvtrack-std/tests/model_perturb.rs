@@ -55,3 +55,12 @@ fn a_corrupt_model_is_refused_by_name() {
     let err = model.perturbed(1e-5, 1).err().expect("refused");
     assert!(err.to_string().contains("corrupt.pvw"), "{err}");
 }
+
+#[test]
+fn a_perturbation_outside_zero_to_one_is_refused() {
+    let model = ModelFile::read(Path::new(SHIPPED)).unwrap();
+    for bad in [f32::NAN, -1e-5, 1.0, f32::INFINITY] {
+        let err = model.perturbed(bad, 1).err().expect("refused");
+        assert!(err.to_string().contains("[0, 1)"), "{err}");
+    }
+}

@@ -294,20 +294,18 @@ pub fn evaluate(
         )
         .into());
     }
-    if let Some(relative) = args.perturb {
-        if args.tracker != TrackerKind::Pvtrack {
-            return Err("--perturb scales a model's weights: it needs --tracker pvtrack".into());
-        }
-        if !(0.0..1.0).contains(&relative) {
-            return Err(format!("--perturb {relative}: a fraction in [0, 1) is needed").into());
-        }
+    if args.perturb.is_some() && args.tracker != TrackerKind::Pvtrack {
+        return Err("--perturb scales a model's weights: it needs --tracker pvtrack".into());
     }
     let model = match (&args.model, args.tracker) {
         (Some(path), TrackerKind::Pvtrack) => {
             let m = ModelFile::read(path)?;
             m.network()?; // fail once, up front, on a bad file
             match args.perturb {
-                Some(relative) => Some(m.perturbed(relative, args.perturb_seed)?),
+                Some(relative) => Some(
+                    m.perturbed(relative, args.perturb_seed)
+                        .map_err(|e| format!("--perturb: {e}"))?,
+                ),
                 None => Some(m),
             }
         }

@@ -23,8 +23,8 @@ pub use layers::{
     TensorRole,
 };
 pub use writer::{
-    container_len, largest_tensor, quantize_container, random_init, write_container,
-    write_container_as, KEEP_F32,
+    container_len, largest_tensor, quantize_container, random_init, rewrite_container,
+    write_container, write_container_as, KEEP_F32,
 };
 
 use pvtrack_geometry::Point;

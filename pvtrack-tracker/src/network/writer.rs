@@ -157,23 +157,32 @@ pub fn quantize_container(
     scratch: &mut [f32],
     out: &mut [u8],
 ) -> Result<usize, NetworkError> {
+    rewrite_container(weights, |name| !keep_f32(name), |_, _, w| w, scratch, out)
+}
+
+/// Rewrites the container `weights` into `out`: element `i` of tensor `name`, of value `w` (int8
+/// ones read dequantized), becomes `map(name, i, w)`, and the linear weights `int8` names are
+/// stored as int8. `scratch` holds one tensor at a time: [`largest_tensor`] floats.
+pub fn rewrite_container(
+    weights: &Weights<'_, ModelConfig>,
+    int8: impl Fn(&str) -> bool,
+    mut map: impl FnMut(&str, usize, f32) -> f32,
+    scratch: &mut [f32],
+    out: &mut [u8],
+) -> Result<usize, NetworkError> {
     let mut current: Option<TensorName> = None;
     let mut failure = None;
-    let len = write_container_as(
-        out,
-        |name| !keep_f32(name),
-        |name, shape, i| {
-            if current.as_deref() != Some(name) {
-                let mut owned = TensorName::new();
-                let _ = owned.push_str(name);
-                current = Some(owned);
-                if let Err(e) = weights.copy_tensor(name, *shape, scratch) {
-                    failure.get_or_insert(e);
-                }
+    let len = write_container_as(out, int8, |name, shape, i| {
+        if current.as_deref() != Some(name) {
+            let mut owned = TensorName::new();
+            let _ = owned.push_str(name);
+            current = Some(owned);
+            if let Err(e) = weights.copy_tensor(name, *shape, scratch) {
+                failure.get_or_insert(e);
             }
-            scratch.get(i).copied().unwrap_or(f32::NAN)
-        },
-    );
+        }
+        map(name, i, scratch.get(i).copied().unwrap_or(f32::NAN))
+    });
     match failure {
         Some(e) => Err(e.into()),
         None => len,
