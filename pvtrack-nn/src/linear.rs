@@ -8,7 +8,7 @@
 use crate::config::LANES;
 use crate::error::{expect_dim, NnError};
 use crate::quant::{QuantizedMatrix, WeightRows};
-use crate::tensor::{dims_of, Tensor, TensorMut};
+use crate::tensor::{dims_of, Shape, Tensor, TensorMut};
 
 /// Folds the lanes in a fixed tree.
 #[inline(always)]
@@ -184,37 +184,34 @@ pub struct Linear<'w> {
 impl<'w> Linear<'w> {
     /// Checks `weight` is `[out, in]` and `bias` is `[out]`.
     pub fn new(weight: Tensor<'w>, bias: Tensor<'w>) -> Result<Self, NnError> {
-        let [out_features, in_features] = dims_of::<2>("linear weight", weight.shape())?;
-        let bias_dims = dims_of::<1>("linear bias", bias.shape())?;
-        expect_dim("linear bias length", out_features, bias_dims[0])?;
-        Ok(Self {
-            weight: WeightRows::F32(weight.data()),
-            bias: bias.data(),
-            in_features,
-            out_features,
-        })
+        Self::with_weights(WeightRows::F32(weight.data()), weight.shape(), bias)
     }
 
     /// A layer with int8 weights `[out, in]`, one scale per output, and an `f32` bias `[out]`.
     /// It gives exactly the bits of [`Linear::new`] over the dequantized weights.
     pub fn quantized(weight: QuantizedMatrix<'w>, bias: Tensor<'w>) -> Result<Self, NnError> {
-        let [out_features, in_features] = dims_of::<2>("linear weight", &weight.shape())?;
+        let rows = WeightRows::I8 {
+            values: weight.values(),
+            scales: weight.scales(),
+        };
+        Self::with_weights(rows, &weight.shape(), bias)
+    }
+
+    /// The shape checks both constructors share: `shape` is `[out, in]`, `bias` is `[out]`.
+    fn with_weights(
+        weight: WeightRows<'w>,
+        shape: &Shape,
+        bias: Tensor<'w>,
+    ) -> Result<Self, NnError> {
+        let [out_features, in_features] = dims_of::<2>("linear weight", shape)?;
         let bias_dims = dims_of::<1>("linear bias", bias.shape())?;
         expect_dim("linear bias length", out_features, bias_dims[0])?;
         Ok(Self {
-            weight: WeightRows::I8 {
-                values: weight.values(),
-                scales: weight.scales(),
-            },
+            weight,
             bias: bias.data(),
             in_features,
             out_features,
         })
-    }
-
-    /// Whether the weights are int8.
-    pub fn is_quantized(&self) -> bool {
-        matches!(self.weight, WeightRows::I8 { .. })
     }
 
     /// Input width.
