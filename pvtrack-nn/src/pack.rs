@@ -17,21 +17,38 @@ pub(crate) fn pack_panel(
     k0: usize,
     depth: usize,
 ) {
-    let weight = match weight {
-        WeightRows::F32(weight) => weight,
+    match weight {
+        WeightRows::F32(weight) => {
+            pack_rows(panel, weight, in_f, o0, cols, k0, depth, |w, _| w);
+        }
         WeightRows::I8 { values, scales } => {
             pack_panel_i8(panel, values, scales, in_f, o0, cols, k0, depth);
-            return;
         }
-    };
+    }
+}
+
+/// [`pack_panel`] over rows of any element type: `value(element, j)` is the `f32` the kernels
+/// see for an element of tile column `j`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn pack_rows<T: Copy>(
+    panel: &mut [f32; TILE_COLS * PANEL_DEPTH],
+    weight: &[T],
+    in_f: usize,
+    o0: usize,
+    cols: usize,
+    k0: usize,
+    depth: usize,
+    value: impl Fn(T, usize) -> f32,
+) {
     let panel = &mut panel[..depth * TILE_COLS];
     if cols == TILE_COLS {
         // A full tile: eight weight rows read side by side, no clamp or mask per element.
-        let rows: [&[f32]; TILE_COLS] =
+        let rows: [&[T]; TILE_COLS] =
             core::array::from_fn(|j| &weight[(o0 + j) * in_f + k0..][..depth]);
         for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
-            for (p, row) in packed.iter_mut().zip(&rows) {
-                *p = row[i];
+            for (j, (p, row)) in packed.iter_mut().zip(&rows).enumerate() {
+                *p = value(row[i], j);
             }
         }
         return;
@@ -39,7 +56,7 @@ pub(crate) fn pack_panel(
     for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
         for (j, p) in packed.iter_mut().enumerate() {
             *p = if j < cols {
-                weight[(o0 + j) * in_f + k0 + i]
+                value(weight[(o0 + j) * in_f + k0 + i], j)
             } else {
                 0.0
             };
@@ -187,9 +204,9 @@ unsafe fn store_transposed(
     }
 }
 
-/// [`pack_panel`] for int8 rows: `panel[i][j]` is `weight[o0 + j][k0 + i]`
-/// dequantized, for `i < depth`, `j < TILE_COLS`; columns past `cols` get zero weights. The
-/// caller guarantees `values` holds the `[out, in_f]` codes and `scales` one scale per row.
+/// [`pack_panel`] for int8 rows, each code dequantized with its row's scale; the caller
+/// guarantees `values` holds the `[out, in_f]` codes and `scales` one scale per row. Not
+/// inlined, so the f32 packing loop that the Cortex-M7 runs stays as small as it was.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn pack_panel_i8(
@@ -202,25 +219,9 @@ fn pack_panel_i8(
     k0: usize,
     depth: usize,
 ) {
-    let panel = &mut panel[..depth * TILE_COLS];
-    if cols == TILE_COLS {
-        let rows: [&[i8]; TILE_COLS] =
-            core::array::from_fn(|j| &values[(o0 + j) * in_f + k0..][..depth]);
-        let row_scales: [f32; TILE_COLS] = core::array::from_fn(|j| scales[o0 + j]);
-        for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
-            for ((p, row), &scale) in packed.iter_mut().zip(&rows).zip(&row_scales) {
-                *p = dequantize(row[i], scale);
-            }
-        }
-        return;
-    }
-    for (i, packed) in panel.chunks_exact_mut(TILE_COLS).enumerate() {
-        for (j, p) in packed.iter_mut().enumerate() {
-            *p = if j < cols {
-                dequantize(values[(o0 + j) * in_f + k0 + i], scales[o0 + j])
-            } else {
-                0.0
-            };
-        }
-    }
+    // Columns past `cols` have no row (and no scale); they are packed as zeros anyway.
+    let row_scales: [f32; TILE_COLS] =
+        core::array::from_fn(|j| scales.get(o0 + j).copied().unwrap_or(0.0));
+    let dequantized = |q, j: usize| dequantize(q, row_scales[j]);
+    pack_rows(panel, values, in_f, o0, cols, k0, depth, dequantized);
 }
