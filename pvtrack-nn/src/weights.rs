@@ -62,6 +62,31 @@ pub enum Dtype {
     I8PerRow,
 }
 
+impl Dtype {
+    /// Bytes of the scales a tensor of `dims` stores before its elements: one f32 per row (the
+    /// outermost index; a scalar is one row) for int8, none for f32. `None` on overflow.
+    pub fn scales_len(self, dims: &[u32]) -> Option<usize> {
+        match self {
+            Self::F32 => Some(0),
+            Self::I8PerRow => dims.first().map_or(1, |&r| r as usize).checked_mul(4),
+        }
+    }
+
+    /// Bytes a tensor of `dims` takes in the data section (scales included). `None` on overflow.
+    pub fn stored_len(self, dims: &[u32]) -> Option<usize> {
+        let elements = dims
+            .iter()
+            .try_fold(1usize, |n, &d| n.checked_mul(d as usize))?;
+        let element_len = match self {
+            Self::F32 => 4,
+            Self::I8PerRow => 1,
+        };
+        elements
+            .checked_mul(element_len)?
+            .checked_add(self.scales_len(dims)?)
+    }
+}
+
 /// One row of the tensor table.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TensorEntry<'a> {
@@ -96,17 +121,7 @@ impl TensorEntry<'_> {
 
     /// Byte range in the data section, or `None` if it overflows.
     fn byte_range(&self) -> Option<core::ops::Range<usize>> {
-        let elements = self
-            .shape
-            .iter()
-            .try_fold(1usize, |n, &d| n.checked_mul(d as usize))?;
-        let len = match self.dtype {
-            Dtype::F32 => elements.checked_mul(4)?,
-            Dtype::I8PerRow => {
-                let rows = self.shape.first().map_or(1, |&r| r as usize);
-                rows.checked_mul(4)?.checked_add(elements)?
-            }
-        };
+        let len = self.dtype.stored_len(&self.shape)?;
         let start = self.offset as usize;
         Some(start..start.checked_add(len)?)
     }
@@ -509,10 +524,10 @@ impl<'a, C> Weights<'a, C> {
         let bad = || WeightsError::BadQuantization {
             name: truncated_name(name),
         };
-        let rows = *shape.dims().first().ok_or_else(bad)?;
+        let scales_len = entry.dtype.scales_len(&entry.shape).ok_or_else(bad)?;
         let (scales, codes) = self
             .bytes_of(entry)
-            .split_at_checked(4 * rows)
+            .split_at_checked(scales_len)
             .ok_or_else(bad)?;
         let scales = floats_in_place(scales)?;
         // SAFETY: i8 and u8 have the same size and alignment and every bit pattern is a valid
@@ -563,11 +578,14 @@ impl<'a, C> Weights<'a, C> {
                 }
             }
             Dtype::I8PerRow => {
-                // The same row count as `byte_range`, so the split is inside the tensor.
-                let rows = shape.dims().first().copied().unwrap_or(1);
-                let out_of_bounds = WeightsError::TensorOutOfBounds { index };
-                let (scales, codes) = bytes.split_at_checked(4 * rows).ok_or(out_of_bounds)?;
-                let cols = needed.checked_div(rows).unwrap_or(0).max(1);
+                let out_of_bounds = || WeightsError::TensorOutOfBounds { index };
+                let scales_len = entry
+                    .dtype
+                    .scales_len(&entry.shape)
+                    .ok_or_else(out_of_bounds)?;
+                let split = bytes.split_at_checked(scales_len);
+                let (scales, codes) = split.ok_or_else(out_of_bounds)?;
+                let cols = needed.checked_div(scales_len / 4).unwrap_or(0).max(1);
                 let rows = target.chunks_exact_mut(cols).zip(codes.chunks(cols));
                 for ((row, codes), scale) in rows.zip(scales.chunks_exact(4)) {
                     for (v, &q) in row.iter_mut().zip(codes) {

@@ -71,25 +71,22 @@ pub fn write_container_as(
         config: ModelConfig::COMPILED,
         tensors: heapless::Vec::<TensorEntry<'_>, MAX_TENSORS>::new(),
     };
-    let mut offset = 0u32;
-    for (name, dims, dtype) in &names {
-        let len: u32 = dims.iter().product();
-        let _ = header.tensors.push(TensorEntry {
-            name,
-            shape: dims.clone(),
-            offset,
-            dtype: *dtype,
-        });
-        offset += match dtype {
-            Dtype::F32 => 4 * len,
-            // The scales, the codes, and padding so the next tensor is 4-byte aligned.
-            Dtype::I8PerRow => (4 * dims.first().copied().unwrap_or(1) + len).div_ceil(4) * 4,
-        };
-    }
-    let data_len = offset as usize;
     let too_small = NetworkError::BufferTooSmall {
         needed: container_len(),
     };
+    let mut offset = 0usize;
+    for (name, dims, dtype) in &names {
+        let _ = header.tensors.push(TensorEntry {
+            name,
+            shape: dims.clone(),
+            offset: u32::try_from(offset).map_err(|_| too_small.clone())?,
+            dtype: *dtype,
+        });
+        // Padded so the next tensor is 4-byte aligned (int8 codes may end anywhere).
+        let stored = dtype.stored_len(dims).ok_or(too_small.clone())?;
+        offset = offset.saturating_add(stored.div_ceil(4) * 4);
+    }
+    let data_len = offset;
     let header_len = {
         let slot = out.get_mut(PRELUDE_LEN..).ok_or(too_small.clone())?;
         postcard::to_slice(&header, slot)
@@ -118,8 +115,8 @@ pub fn write_container_as(
                 }
             }
             Dtype::I8PerRow => {
-                let rows = shape.dims().first().copied().unwrap_or(0);
-                let (scales, codes) = out[at..].split_at_mut(4 * rows);
+                let scales_len = entry.dtype.scales_len(&entry.shape).unwrap_or(0);
+                let (scales, codes) = out[at..].split_at_mut(scales_len);
                 write_quantized(entry.name, &shape, &mut value, scales, &mut codes[..len])?;
             }
         }
