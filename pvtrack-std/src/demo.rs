@@ -79,6 +79,8 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         yaw_gain: None,
         walk_gain: None,
         blend_radius: None,
+        footprint_exempt_radius: None,
+        centre_gain: None,
         json: false,
         plot: true,
         out: args.out.clone(),

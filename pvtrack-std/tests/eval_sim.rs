@@ -48,6 +48,8 @@ fn args(data: &Path) -> EvalArgs {
         yaw_gain: None,
         walk_gain: None,
         blend_radius: None,
+        footprint_exempt_radius: None,
+        centre_gain: None,
         json: false,
         plot: false,
         out: data.join("eval"),

@@ -50,16 +50,7 @@ fn scene(x: f32, y: f32) -> Vec<Point> {
             points.push(Point::new(x + 0.2 * a.cos(), y + 0.15 * a.sin(), z, 0.4));
         }
     }
-    for i in 0..40 {
-        for j in 0..20 {
-            points.push(Point::new(
-                2.0 + 0.3 * i as f32,
-                -3.0 + 0.3 * j as f32,
-                -1.75,
-                0.1,
-            ));
-        }
-    }
+    points.extend(network_support::flat_ground());
     for i in 0..60 {
         for j in 0..10 {
             points.push(Point::new(

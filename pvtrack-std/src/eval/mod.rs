@@ -110,6 +110,16 @@ pub struct EvalArgs {
     /// (`PvTrackerConfig::blend_radius`, metres; 0 turns blending off), for `--tracker pvtrack`.
     #[arg(long)]
     pub blend_radius: Option<f32>,
+    /// Override the distance from the last position within which a proposal passes the size
+    /// priors by height alone (`PvTrackerConfig::footprint_exempt_radius`, metres; 0: never),
+    /// for `--tracker pvtrack`.
+    #[arg(long)]
+    pub footprint_exempt_radius: Option<f32>,
+    /// Override how much of the gap between the paced prediction and the network's centre the
+    /// answer takes (`PvTrackerConfig::centre_gain`; 1: the network's centre as it is), for
+    /// `--tracker pvtrack`.
+    #[arg(long)]
+    pub centre_gain: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -168,6 +178,12 @@ fn run_tracklet_with(
             }
             if let Some(radius) = args.blend_radius {
                 config.blend_radius = radius;
+            }
+            if let Some(radius) = args.footprint_exempt_radius {
+                config.footprint_exempt_radius = radius;
+            }
+            if let Some(gain) = args.centre_gain {
+                config.centre_gain = gain;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             Ok(run_tracklet(

@@ -20,7 +20,7 @@ mod priors;
 mod stages;
 
 pub use blend::blend_nearby;
-pub use priors::{ground_under, person_sized};
+pub use priors::{ground_under, person_sized, person_tall};
 pub use stages::Prepared;
 
 const SEARCH_PIXELS: usize = SEARCH_IMAGE_SIDE * SEARCH_IMAGE_SIDE * 3;
@@ -74,6 +74,20 @@ pub struct PvTrackerConfig {
     /// model: 0.4 m lifts KITTI-resim scene 17 from 52.5 to 56.7 Success and the 21 robot
     /// validation scenes (seeds 1–3 of each scenario) from 67.4 to 68.5 on average.
     pub blend_radius: f32,
+    /// A proposal within this distance of where the person was (the region's centre, metres)
+    /// passes the size priors by height alone ([`person_tall`], not [`person_sized`]): someone
+    /// walking beside the person puts both in the priors' window, too wide for one, and every
+    /// proposal on the target failed while those on the neighbour passed. Measured with the
+    /// shipped model, mean of six runs (as is and `--perturb 1e-5` seeds 1–5), KITTI-resim
+    /// scene 17 / the 21 robot validation scenes: 0 m 54.4 / 68.0, 0.15 m 58.0 / 68.5, 0.2 m
+    /// 59.1 / 68.8, 0.25 m 59.3 / 68.9, 0.3 m 58.6 / 69.0, 0.4 m 58.5 / 69.1.
+    pub footprint_exempt_radius: f32,
+    /// How much of the gap between where the recent pace puts a found person and the network's
+    /// centre the answer takes (1: the network's centre as it is). The network's centre
+    /// scatters by a few centimetres from scan to scan; a person does not. Measured as for
+    /// `footprint_exempt_radius` (with 0.25 m): 1 → 59.3 / 68.9, 0.8 → 60.5 / 69.4, 0.7 → 59.6
+    /// / 69.8, 0.6 → 58.1 / 70.0, 0.5 → 57.0 / 70.0.
+    pub centre_gain: f32,
 }
 
 impl PvTrackerConfig {
@@ -84,6 +98,8 @@ impl PvTrackerConfig {
         yaw_gain: 0.0,
         walk_gain: 0.1,
         blend_radius: 0.4,
+        footprint_exempt_radius: 0.25,
+        centre_gain: 0.8,
     };
 }
 

@@ -8,73 +8,110 @@ use crate::config::*;
 /// Whether the supporting points of a proposal are person-sized: the points of `crop` (region
 /// frame) in a [`PRIOR_WINDOW`] footprint around `center`, above the local ground (the lowest
 /// point of their third of the window plus [`PRIOR_GROUND_CLEARANCE`], when the column is
-/// person-tall) and below a person's height over it. Partial scans (few points) only have to respect the upper limits.
+/// person-tall) and below a person's height over it. Partial scans (few points) only have to
+/// respect the upper limits.
 pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
-    let (s, c) = (libm::sinf(yaw), libm::cosf(yaw));
-    let half = 0.5 * PRIOR_WINDOW;
-    // (along the heading, across it, height) of `p` if it is in the footprint.
-    let footprint = |p: &Point| {
-        let (dx, dy) = (p.x - center[0], p.y - center[1]);
-        let along = c * dx + s * dy;
-        let across = -s * dx + c * dy;
-        (along.abs() <= half && across.abs() <= half).then_some([along, across, p.z])
-    };
-    // The ground, cell by cell (3 × 3 over the window), so a slope's uphill ground does not
-    // count as support; a cell without points takes the window's lowest.
-    let cell = |q: &[f32; 3]| -> usize {
-        let index = |v: f32| (((v + half) / PRIOR_WINDOW * 3.0) as usize).min(2);
-        index(q[0]) * 3 + index(q[1])
-    };
-    let mut ground = [f32::INFINITY; 9];
-    let (mut lowest, mut highest) = (f32::INFINITY, f32::NEG_INFINITY);
-    for q in crop.iter().filter_map(footprint) {
-        let g = &mut ground[cell(&q)];
-        *g = g.min(q[2]);
-        lowest = lowest.min(q[2]);
-        highest = highest.max(q[2]);
-    }
-    for g in &mut ground {
-        if !g.is_finite() {
-            *g = lowest;
+    Support::measure(crop, center, yaw).is_some_and(|s| s.fits_footprint() && s.fits_height())
+}
+
+/// [`person_sized`] without the footprint's upper limits: something at least a person's height
+/// stands at `center` (on a full scan), however wide the support around it. For a proposal
+/// where the person was just seen, where someone walking beside them makes the window's
+/// support too wide for one person. A wall passes it too (support above a person's height over
+/// the ground is cut, not counted): only the footprint tells a wall from a person.
+pub fn person_tall(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
+    Support::measure(crop, center, yaw).is_some_and(|s| s.fits_height())
+}
+
+/// The extents of a proposal's supporting points.
+struct Support {
+    /// Distinct supporting points.
+    count: usize,
+    /// Narrower footprint extent, metres (whatever the proposal's heading).
+    width: f32,
+    /// Wider footprint extent, metres.
+    length: f32,
+    /// Height extent above the cut ground, metres.
+    tall: f32,
+    /// How much was cut above the ground ([`PRIOR_GROUND_CLEARANCE`] or 0), metres.
+    clearance: f32,
+}
+
+impl Support {
+    /// The support of a proposal at `center` heading `yaw` (see [`person_sized`]); `None`
+    /// when no point supports it.
+    fn measure(crop: &[Point], center: &[f32; 3], yaw: f32) -> Option<Self> {
+        let (s, c) = (libm::sinf(yaw), libm::cosf(yaw));
+        let half = 0.5 * PRIOR_WINDOW;
+        // (along the heading, across it, height) of `p` if it is in the footprint.
+        let footprint = |p: &Point| {
+            let (dx, dy) = (p.x - center[0], p.y - center[1]);
+            let along = c * dx + s * dy;
+            let across = -s * dx + c * dy;
+            (along.abs() <= half && across.abs() <= half).then_some([along, across, p.z])
+        };
+        // The ground, cell by cell (3 × 3 over the window), so a slope's uphill ground does
+        // not count as support; a cell without points takes the window's lowest.
+        let cell = |q: &[f32; 3]| -> usize {
+            let index = |v: f32| (((v + half) / PRIOR_WINDOW * 3.0) as usize).min(2);
+            index(q[0]) * 3 + index(q[1])
+        };
+        let mut ground = [f32::INFINITY; 9];
+        let (mut lowest, mut highest) = (f32::INFINITY, f32::NEG_INFINITY);
+        for q in crop.iter().filter_map(footprint) {
+            let g = &mut ground[cell(&q)];
+            *g = g.min(q[2]);
+            lowest = lowest.min(q[2]);
+            highest = highest.max(q[2]);
         }
-    }
-    // Only a column as tall as a person can stand on visible ground; a thin band of points
-    // (a partial scan) keeps all its points.
-    let clearance = if highest - lowest >= PRIOR_HEIGHT.0 {
-        PRIOR_GROUND_CLEARANCE
-    } else {
-        0.0
-    };
-    let mut count = 0usize;
-    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for q in crop.iter().filter_map(footprint) {
-        let bottom = ground[cell(&q)] + clearance;
-        if q[2] < bottom || q[2] > bottom + PRIOR_HEIGHT.1 + PRIOR_SLACK {
-            continue;
+        for g in &mut ground {
+            if !g.is_finite() {
+                *g = lowest;
+            }
         }
-        count += 1;
-        for k in 0..3 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
+        // Only a column as tall as a person can stand on visible ground; a thin band of
+        // points (a partial scan) keeps all its points.
+        let clearance = if highest - lowest >= PRIOR_HEIGHT.0 {
+            PRIOR_GROUND_CLEARANCE
+        } else {
+            0.0
+        };
+        let mut count = 0usize;
+        let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+        for q in crop.iter().filter_map(footprint) {
+            let bottom = ground[cell(&q)] + clearance;
+            if q[2] < bottom || q[2] > bottom + PRIOR_HEIGHT.1 + PRIOR_SLACK {
+                continue;
+            }
+            count += 1;
+            for k in 0..3 {
+                lo[k] = lo[k].min(q[k]);
+                hi[k] = hi[k].max(q[k]);
+            }
         }
+        let extent = |k: usize| hi[k] - lo[k];
+        (count > 0).then(|| Self {
+            count,
+            width: extent(0).min(extent(1)),
+            length: extent(0).max(extent(1)),
+            tall: extent(2),
+            clearance,
+        })
     }
-    if count == 0 {
-        return false;
+
+    /// Within a person's footprint, widened for a stride and swinging arms.
+    fn fits_footprint(&self) -> bool {
+        self.width <= PRIOR_WIDTH.1 + PRIOR_FOOTPRINT_SLACK
+            && self.length <= PRIOR_LENGTH.1 + PRIOR_FOOTPRINT_SLACK
     }
-    let extent = |k: usize| hi[k] - lo[k];
-    // The narrower footprint extent is the width, whatever the proposal's heading.
-    let (width, length, tall) = (
-        extent(0).min(extent(1)),
-        extent(0).max(extent(1)),
-        extent(2),
-    );
-    let upper = width <= PRIOR_WIDTH.1 + PRIOR_FOOTPRINT_SLACK
-        && length <= PRIOR_LENGTH.1 + PRIOR_FOOTPRINT_SLACK
-        && tall <= PRIOR_HEIGHT.1 + PRIOR_SLACK;
-    let full_scan = count >= PRIOR_FULL_SCAN_POINTS;
-    // The lowest clearance is cut away with the ground: allow for it in the height.
-    let lower = length >= PRIOR_WIDTH.0 && tall + clearance >= PRIOR_HEIGHT.0;
-    upper && (!full_scan || lower)
+
+    /// No taller than a person; on a full scan also no thinner and no shorter.
+    fn fits_height(&self) -> bool {
+        let full_scan = self.count >= PRIOR_FULL_SCAN_POINTS;
+        // The lowest clearance is cut away with the ground: allow for it in the height.
+        let lower = self.length >= PRIOR_WIDTH.0 && self.tall + self.clearance >= PRIOR_HEIGHT.0;
+        self.tall <= PRIOR_HEIGHT.1 + PRIOR_SLACK && (!full_scan || lower)
+    }
 }
 
 /// The ground under a person standing at `center` (region frame): the lowest point of `crop`
@@ -132,6 +169,44 @@ mod tests {
             .map(|p| Point::new(p.x, p.y, -1.75, 0.0))
             .collect();
         assert!(!person_sized(&flat, &[0.0, 0.0, -0.85], 0.0));
+    }
+
+    #[test]
+    fn a_neighbour_alongside_is_too_wide_but_still_person_tall() {
+        // A person 0.7 m wide across the heading (arms swinging) and a neighbour beside them
+        // on flat ground: the window holds 1.25 m of support across, wider than one person.
+        let person = [-0.35, 0.0, 0.35].map(|y| column(-1.7, 0.0, [0.0, y]));
+        let neighbour = [0.85, 0.9].map(|y| column(-1.7, 0.0, [0.0, y]));
+        let ground = (-9..=9).map(|i| Point::new(0.1 * i as f32, 0.5, -1.75, 0.0));
+        let alone: Vec<Point> = person.into_iter().flatten().chain(ground).collect();
+        let pair: Vec<Point> = alone
+            .iter()
+            .copied()
+            .chain(neighbour.into_iter().flatten())
+            .collect();
+        let at = [0.0, 0.0, -0.85];
+        assert!(person_sized(&alone, &at, 0.0));
+        assert!(person_tall(&alone, &at, 0.0));
+        assert!(!person_sized(&pair, &at, 0.0));
+        assert!(person_tall(&pair, &at, 0.0));
+        // A wall fails the footprint, not the height: support above a person's height over
+        // the ground is cut, not counted. Bare ground and low clutter fail both.
+        let wall: Vec<Point> = (0..10)
+            .flat_map(|j| column(-1.7, 1.3, [0.0, -0.9 + 0.2 * j as f32]))
+            .collect();
+        assert!(!person_sized(&wall, &at, 0.0));
+        assert!(person_tall(&wall, &at, 0.0));
+        let flat: Vec<Point> = (-9..=9)
+            .flat_map(|i| {
+                (-9..=9).map(move |j| Point::new(0.1 * i as f32, 0.1 * j as f32, -1.75, 0.0))
+            })
+            .collect();
+        assert!(!person_tall(&flat, &at, 0.0));
+        let low: Vec<Point> = (0..10)
+            .flat_map(|j| column(-1.7, -1.1, [0.1 * j as f32, 0.0]))
+            .collect();
+        assert!(!person_tall(&low, &at, 0.0));
+        assert!(!person_tall(&[], &at, 0.0));
     }
 
     #[test]

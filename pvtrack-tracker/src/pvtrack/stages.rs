@@ -8,7 +8,9 @@
 
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 
-use super::{blend_nearby, crop_region, ground_under, person_sized, PvTracker, Tracked};
+use super::{
+    blend_nearby, crop_region, ground_under, person_sized, person_tall, PvTracker, Tracked,
+};
 use crate::baseline::scan_interval;
 use crate::config::*;
 use crate::network::view::{crop_image, View};
@@ -232,8 +234,17 @@ impl PvTracker<'_, '_> {
                 .total_cmp(&proposals[a].score)
                 .then(a.cmp(&b))
         });
+        // The region is centred where the person was: near that, a neighbour beside them may
+        // widen the support (see `PvTrackerConfig::footprint_exempt_radius`).
+        let exempt = self.config.footprint_exempt_radius;
+        let crop = &self.buf.crop[..cropped];
         let best = order.iter().map(|&i| proposals[i]).find(|p| {
-            !ablation.priors || person_sized(&self.buf.crop[..cropped], &p.center, p.yaw)
+            let near = p.center[0] * p.center[0] + p.center[1] * p.center[1] <= exempt * exempt;
+            match (ablation.priors, near) {
+                (false, _) => true,
+                (true, true) => person_tall(crop, &p.center, p.yaw),
+                (true, false) => person_sized(crop, &p.center, p.yaw),
+            }
         });
         // Averaged with its near-duplicates among the candidates inside the region.
         let candidates = order.iter().map(|&i| &proposals[i]);
@@ -261,6 +272,18 @@ impl PvTracker<'_, '_> {
         });
         let output = match found {
             Some(mut moved) => {
+                // Part of the way from where the recent pace puts the person to the network's
+                // centre, while the track is unbroken (after a miss the pace is a guess).
+                let gain = self.config.centre_gain;
+                let unbroken =
+                    self.anti_shake.missing() == 0 && self.anti_shake.last_seen().is_some();
+                if unbroken && gain < 1.0 {
+                    let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
+                    for k in 0..2 {
+                        let predicted = t.bbox.center[k] + step[k];
+                        moved.center[k] = predicted + gain * (moved.center[k] - predicted);
+                    }
+                }
                 self.anti_shake.record_found(moved.center_vec(), response);
                 // A walking person faces where they walk: turn the heading part of the way.
                 let step = self.anti_shake.step(f32::INFINITY);

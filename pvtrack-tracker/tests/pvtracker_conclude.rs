@@ -1,0 +1,140 @@
+//! The last stage's choices, driven by hand-made proposals through `PvTracker::conclude` (the
+//! network's own proposals, from seeded weights, land anywhere): a neighbour beside the person
+//! no longer fails every proposal on them, and a found centre takes part of the way from the
+//! paced prediction.
+
+#[path = "network_support.rs"]
+mod network_support;
+
+use network_support::seeded_weights;
+use pvtrack_geometry::{Box3, Point};
+use pvtrack_nn::Weights;
+use pvtrack_tracker::config::PROPOSALS;
+use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::{Frame, Odometry, SingleTracker, TrackOutput, TrackState};
+
+/// Columns of points 1.7 m tall at `x`, one per `ys`, and flat ground around them.
+fn scene(x: f32, ys: &[f32]) -> Vec<Point> {
+    let mut points = Vec::new();
+    for &y in ys {
+        for i in 0..40 {
+            let z = -1.7 + 1.7 * i as f32 / 39.0;
+            points.push(Point::new(x + 0.1 * (i % 3) as f32, y, z, 0.4));
+        }
+    }
+    points.extend(network_support::flat_ground());
+    points
+}
+
+/// The person, 0.7 m across (arms swinging), at x = 6.
+const PERSON: [f32; 3] = [-0.35, 0.0, 0.35];
+/// The person and a neighbour walking beside them, 0.9 m to their left.
+const PAIR: [f32; 5] = [-0.35, 0.0, 0.35, 0.85, 0.9];
+
+fn proposal(x: f32, y: f32, score: f32) -> Proposal {
+    Proposal {
+        center: [x, y, 0.0],
+        yaw: 0.0,
+        score,
+    }
+}
+
+/// `given` first, the rest empty.
+fn proposals(given: &[Proposal]) -> [Proposal; PROPOSALS] {
+    let mut all = [Proposal::EMPTY; PROPOSALS];
+    all[..given.len()].copy_from_slice(given);
+    all
+}
+
+/// Starts on the person at (6, 0) and concludes one scan of `points` per entry of `scans`
+/// with those proposals (region frame); the outputs.
+fn conclude_scans(
+    config: PvTrackerConfig,
+    points: &[Point],
+    scans: &[&[Proposal]],
+) -> Vec<TrackOutput> {
+    let (buf, len) = seeded_weights(5);
+    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
+    let mut storage = Box::new(PvStorage::new());
+    let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
+    let frame = |t: u64| Frame {
+        points,
+        image: None,
+        calib: None,
+        timestamp_us: t * 100_000,
+    };
+    let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
+    tracker.init(&frame(0), first).unwrap();
+    let mut outputs = Vec::new();
+    for (t, given) in scans.iter().enumerate() {
+        let now = frame(t as u64 + 1);
+        let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
+        outputs.push(tracker.conclude(&now, &prepared, &proposals(given)));
+    }
+    outputs
+}
+
+const RAW: PvTrackerConfig = PvTrackerConfig {
+    centre_gain: 1.0,
+    ..PvTrackerConfig::DEFAULT
+};
+
+#[test]
+fn a_neighbour_beside_the_person_no_longer_fails_every_proposal() {
+    let pair = scene(6.0, &PAIR);
+    let on_target = proposal(0.05, 0.0, 0.9);
+    let on_neighbour = proposal(0.0, 0.875, 0.8);
+    let both: &[Proposal] = &[on_target, on_neighbour];
+
+    // Without the exemption the window around the person holds the pair, too wide for one,
+    // while the one around the neighbour reaches only half of the person: the answer jumps to
+    // the neighbour. This is the switch seen on KITTI-resim scene 17.
+    let strict = PvTrackerConfig {
+        footprint_exempt_radius: 0.0,
+        ..RAW
+    };
+    let out = conclude_scans(strict, &pair, &[both]);
+    assert_eq!(out[0].state, TrackState::Tracking, "{out:?}");
+    assert!((out[0].bbox.center[1] - 0.875).abs() < 1e-4, "{out:?}");
+
+    // With it the proposal where the person was passes by height; the answer stays on them.
+    let out = conclude_scans(RAW, &pair, &[both]);
+    assert_eq!(out[0].state, TrackState::Tracking, "{out:?}");
+    let [x, y, _] = out[0].bbox.center;
+    assert!((x - 6.05).abs() < 1e-4 && y.abs() < 1e-4, "{out:?}");
+
+    // Only within the radius (0.25 m): the same person 0.3 m off the last position has to
+    // be person-sized again, and fails.
+    let off = [proposal(0.3, 0.0, 0.95), on_neighbour];
+    let out = conclude_scans(RAW, &pair, &[&off]);
+    assert!((out[0].bbox.center[1] - 0.875).abs() < 1e-4, "{out:?}");
+}
+
+#[test]
+fn a_found_centre_takes_part_of_the_way_from_the_paced_prediction() {
+    let person = scene(6.0, &PERSON);
+    let still = proposal(0.0, 0.0, 0.9);
+    let ahead = proposal(0.1, 0.0, 0.9);
+    let x_of = |out: &[TrackOutput]| out.iter().map(|o| o.bbox.center[0]).collect::<Vec<_>>();
+
+    // The first update has no pace yet: the network's centre as it is. The second is
+    // predicted still (one centre so far) and takes 0.8 of its 0.1 m.
+    let gain = PvTrackerConfig {
+        centre_gain: 0.8,
+        ..PvTrackerConfig::DEFAULT
+    };
+    let smoothed = x_of(&conclude_scans(gain, &person, &[&[still], &[ahead]]));
+    assert!((smoothed[0] - 6.0).abs() < 1e-4, "{smoothed:?}");
+    assert!((smoothed[1] - 6.08).abs() < 1e-4, "{smoothed:?}");
+    let raw = x_of(&conclude_scans(RAW, &person, &[&[still], &[ahead]]));
+    assert!((raw[1] - 6.1).abs() < 1e-4, "{raw:?}");
+
+    // Right after a missed scan the pace is a guess: the network's centre is taken whole.
+    // The box is carried 0.08 m (the one step so far) into the scan after the miss, and the
+    // proposal 0.1 m ahead of that is the answer (smoothed, it would be 6.256).
+    let out = conclude_scans(gain, &person, &[&[still], &[ahead], &[], &[ahead]]);
+    assert_eq!(out[2].state, TrackState::Compensating, "{out:?}");
+    assert_eq!(out[3].state, TrackState::Tracking, "{out:?}");
+    assert!((out[3].bbox.center[0] - 6.26).abs() < 1e-4, "{out:?}");
+}
