@@ -81,6 +81,7 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         blend_radius: None,
         footprint_exempt_radius: None,
         centre_gain: None,
+        min_image_contrast: None,
         json: false,
         plot: true,
         out: args.out.clone(),

@@ -50,6 +50,7 @@ fn args(data: &Path) -> EvalArgs {
         blend_radius: None,
         footprint_exempt_radius: None,
         centre_gain: None,
+        min_image_contrast: None,
         json: false,
         plot: false,
         out: data.join("eval"),

@@ -112,12 +112,14 @@ fn assert_sane(out: &TrackOutput) {
 
 /// Tracks a person walking along +y for `n` scans; the outputs.
 fn walk(tracker: &mut PvTracker<'_, '_>, camera: bool, n: u64) -> Vec<TrackOutput> {
-    let (rgb, cal) = (image(), calib());
-    let (rgb, cal) = if camera {
-        (Some(&rgb[..]), Some(&cal))
-    } else {
-        (None, None)
-    };
+    let rgb = image();
+    walk_seeing(tracker, camera.then_some(&rgb[..]), n)
+}
+
+/// [`walk`] with this camera frame on every scan (`None`: no camera).
+fn walk_seeing(tracker: &mut PvTracker<'_, '_>, rgb: Option<&[u8]>, n: u64) -> Vec<TrackOutput> {
+    let cal = calib();
+    let cal = rgb.map(|_| &cal);
     let first = scene(6.0, 0.0);
     tracker
         .init(&frame(&first, rgb, cal, 0), person_box(6.0, 0.0))
@@ -420,4 +422,26 @@ fn blending_moves_the_centre_not_the_confidence() {
     for out in &blended {
         assert_sane(out);
     }
+}
+
+/// A camera frame too flat to show anything (a dark night: grey levels 10–13) is not fed to
+/// the network: the tracker runs as without a camera. With the gate off it reaches the network.
+#[test]
+fn a_dark_camera_frame_counts_as_none() {
+    let setup = Setup::new(21);
+    let dark: Vec<u8> = (0..WIDTH as usize * HEIGHT as usize * 3)
+        .map(|i| 10 + (i % 4) as u8)
+        .collect();
+    let blind = setup.with(PvTrackerConfig::DEFAULT, |t| walk_seeing(t, None, 6));
+    let gated = setup.with(PvTrackerConfig::DEFAULT, |t| walk_seeing(t, Some(&dark), 6));
+    assert_eq!(gated, blind);
+    let ungated = PvTrackerConfig {
+        min_image_contrast: 0.0,
+        ..PvTrackerConfig::DEFAULT
+    };
+    let seen = setup.with(ungated, |t| walk_seeing(t, Some(&dark), 6));
+    assert_ne!(
+        seen, blind,
+        "the dark frame reaches the network when not gated"
+    );
 }

@@ -120,6 +120,10 @@ pub struct EvalArgs {
     /// `--tracker pvtrack`.
     #[arg(long)]
     pub centre_gain: Option<f32>,
+    /// Override the contrast (grey levels) below which a camera crop is not fed to the network
+    /// (`PvTrackerConfig::min_image_contrast`; 0: every crop is), for `--tracker pvtrack`.
+    #[arg(long)]
+    pub min_image_contrast: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -184,6 +188,9 @@ fn run_tracklet_with(
             }
             if let Some(gain) = args.centre_gain {
                 config.centre_gain = gain;
+            }
+            if let Some(contrast) = args.min_image_contrast {
+                config.min_image_contrast = contrast;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             Ok(run_tracklet(

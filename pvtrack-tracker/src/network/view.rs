@@ -150,6 +150,22 @@ impl View {
     }
 }
 
+/// The standard deviation of a crop's luminance (the mean of its three channels), in grey
+/// levels (0–255), from the crop as [`crop_image`] normalises it; 0 for an empty crop.
+pub fn image_contrast(crop: &[f32]) -> f32 {
+    let pixels = crop.chunks_exact(3);
+    let n = pixels.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let luminance = |px: &[f32]| (px[0] + px[1] + px[2]) / 3.0;
+    let mean = pixels.clone().map(luminance).sum::<f32>() / n as f32;
+    let squared = |px: &[f32]| (luminance(px) - mean) * (luminance(px) - mean);
+    let variance = pixels.map(squared).sum::<f32>() / n as f32;
+    // Normalised units are (v / 255 − 0.5) / 0.25: one of them is 63.75 grey levels.
+    libm::sqrtf(variance) * 63.75
+}
+
 /// Resamples `rect` of `image` bilinearly to `out [side, side, 3]` (HWC), normalised to
 /// `(v / 255 − 0.5) / 0.25`; pixels outside the image read as black.
 pub fn crop_image(image: &ImageView<'_>, rect: &Rect, side: usize, out: &mut [f32]) {
@@ -186,5 +202,27 @@ pub fn crop_image(image: &ImageView<'_>, rect: &Rect, side: usize, out: &mut [f3
                 *o = (v / 255.0 - 0.5) / 0.25;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contrast_is_the_luminance_deviation_in_grey_levels() {
+        let normalised = |grey: f32| (grey / 255.0 - 0.5) / 0.25;
+        let flat = [normalised(40.0); 3 * 16];
+        assert!(image_contrast(&flat).abs() < 1e-3);
+        // Half the pixels at 100, half at 140 (channels averaged): deviation 20 levels.
+        let halves: Vec<f32> = (0..16)
+            .flat_map(|i| {
+                let g = if i % 2 == 0 { 100.0 } else { 140.0 };
+                [normalised(g - 30.0), normalised(g), normalised(g + 30.0)]
+            })
+            .collect();
+        let contrast = image_contrast(&halves);
+        assert!((contrast - 20.0).abs() < 1e-3, "{contrast}");
+        assert_eq!(image_contrast(&[]), 0.0);
     }
 }

@@ -11,7 +11,7 @@ use pvtrack_geometry::{Box3, Calib, Isometry, Point};
 
 use crate::anti_shake::{AntiShake, AntiShakeConfig};
 use crate::config::*;
-use crate::network::view::{crop_image, View};
+use crate::network::view::{crop_image, image_contrast, View};
 use crate::network::{BranchInput, Network, NetworkArena, NO_CELL};
 use crate::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState};
 
@@ -88,6 +88,13 @@ pub struct PvTrackerConfig {
     /// `footprint_exempt_radius` (with 0.25 m): 1 → 59.3 / 68.9, 0.8 → 60.5 / 69.4, 0.7 → 59.6
     /// / 69.8, 0.6 → 58.1 / 70.0, 0.5 → 57.0 / 70.0.
     pub centre_gain: f32,
+    /// A camera crop whose luminance deviates by less than this (grey levels, 0–255; see
+    /// [`image_contrast`]) shows nothing and is not fed to the network: the template or
+    /// search branch runs as without a camera (a dark night; the network trained on 20 % of
+    /// samples without one). Measured as for `footprint_exempt_radius` (robot mean; crowd /
+    /// night): 0 → 69.4 (53.8 / 71.0), 16 → 70.8 (58.9 / 76.2), 20 → 70.8 (58.4 / 76.2);
+    /// KITTI-resim 17 unchanged. Night crops measure 10–14, the day scenes' mostly over 25.
+    pub min_image_contrast: f32,
 }
 
 impl PvTrackerConfig {
@@ -100,6 +107,7 @@ impl PvTrackerConfig {
         blend_radius: 0.4,
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
+        min_image_contrast: 16.0,
     };
 }
 
@@ -326,7 +334,8 @@ impl SingleTracker for PvTracker<'_, '_> {
                     TEMPLATE_IMAGE_SIDE,
                     &mut self.buf.template.image,
                 );
-                self.buf.template.has_image = true;
+                self.buf.template.has_image =
+                    image_contrast(&self.buf.template.image) >= self.config.min_image_contrast;
             }
         }
         self.refresh_template();

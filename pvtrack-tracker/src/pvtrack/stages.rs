@@ -13,7 +13,7 @@ use super::{
 };
 use crate::baseline::scan_interval;
 use crate::config::*;
-use crate::network::view::{crop_image, View};
+use crate::network::view::{crop_image, image_contrast, View};
 use crate::network::{BranchInput, Proposal, Stages};
 use crate::{Frame, Odometry, TrackOutput, TrackState};
 
@@ -140,16 +140,20 @@ impl PvTracker<'_, '_> {
             }
             _ => None,
         };
-        let view = match camera {
-            Some((view, image)) => {
-                if let Some(rect) = view.rect() {
-                    crop_image(&image, &rect, SEARCH_IMAGE_SIDE, &mut self.buf.search.image);
-                }
-                self.buf.search.has_image = true;
-                view
+        // A crop too flat to show anything (a dark night) is no camera: the virtual view.
+        let min_contrast = self.config.min_image_contrast;
+        let crop = &mut self.buf.search.image;
+        let camera = camera.filter(|(view, image)| match view.rect() {
+            Some(rect) => {
+                crop_image(image, &rect, SEARCH_IMAGE_SIDE, crop);
+                image_contrast(crop) >= min_contrast
             }
+            None => false,
+        });
+        self.buf.search.has_image = camera.is_some();
+        let view = match camera {
+            Some((view, _)) => view,
             None => {
-                self.buf.search.has_image = false;
                 let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&sensor_to_local);
                 View::virtual_view(&view_box, &sensor)
             }
