@@ -71,8 +71,10 @@ pub struct PvTrackerConfig {
     pub walk_gain: f32,
     /// The winner's centre is the score-weighted mean of the candidates within this distance
     /// of it (metres; 0: the winner alone), see [`blend_nearby`]. Measured with the shipped
-    /// model: 0.4 m lifts KITTI-resim scene 17 from 52.5 to 56.7 Success and the 21 robot
-    /// validation scenes (seeds 1–3 of each scenario) from 67.4 to 68.5 on average.
+    /// model: 0.4 m lifted KITTI-resim scene 17 from 52.5 to 56.7 Success and the 21 robot
+    /// validation scenes (seeds 1–3 of each scenario) from 67.4 to 68.5 on average (single
+    /// runs, before the fields below); with them, mean of six runs: 0 m 58.0 / 68.6, 0.4 m
+    /// 60.5 / 70.8.
     pub blend_radius: f32,
     /// A proposal within this distance of where the person was (the region's centre, metres)
     /// passes the size priors by height alone ([`person_tall`], not [`person_sized`]): someone
@@ -80,20 +82,22 @@ pub struct PvTrackerConfig {
     /// proposal on the target failed while those on the neighbour passed. Measured with the
     /// shipped model, mean of six runs (as is and `--perturb 1e-5` seeds 1–5), KITTI-resim
     /// scene 17 / the 21 robot validation scenes: 0 m 54.4 / 68.0, 0.15 m 58.0 / 68.5, 0.2 m
-    /// 59.1 / 68.8, 0.25 m 59.3 / 68.9, 0.3 m 58.6 / 69.0, 0.4 m 58.5 / 69.1.
+    /// 59.1 / 68.8, 0.25 m 59.3 / 68.9, 0.3 m 58.6 / 69.0, 0.4 m 58.5 / 69.1 (before
+    /// `centre_gain` and `min_image_contrast`). A wall this near the last position passes too.
     pub footprint_exempt_radius: f32,
     /// How much of the gap between where the recent pace puts a found person and the network's
     /// centre the answer takes (1: the network's centre as it is). The network's centre
     /// scatters by a few centimetres from scan to scan; a person does not. Measured as for
-    /// `footprint_exempt_radius` (with 0.25 m): 1 → 59.3 / 68.9, 0.8 → 60.5 / 69.4, 0.7 → 59.6
+    /// `footprint_exempt_radius` (with 0.25 m): 1 → 59.3 / 68.9, 0.8 → 60.5 / 69.3, 0.7 → 59.6
     /// / 69.8, 0.6 → 58.1 / 70.0, 0.5 → 57.0 / 70.0.
     pub centre_gain: f32,
     /// A camera crop whose luminance deviates by less than this (grey levels, 0–255; see
     /// [`image_contrast`]) shows nothing and is not fed to the network: the template or
     /// search branch runs as without a camera (a dark night; the network trained on 20 % of
     /// samples without one). Measured as for `footprint_exempt_radius` (robot mean; crowd /
-    /// night): 0 → 69.4 (53.8 / 71.0), 16 → 70.8 (58.9 / 76.2), 20 → 70.8 (58.4 / 76.2);
-    /// KITTI-resim 17 unchanged. Night crops measure 10–14, the day scenes' mostly over 25.
+    /// night): 0 → 69.3 (53.8 / 71.0), 16 → 70.8 (58.9 / 76.2), 20 → 70.8 (58.4 / 76.2);
+    /// KITTI-resim 17 unchanged. Night's Success changes between 10 and 14, crowd-crossing's
+    /// from 6 on, the other scenes' not below 25.
     pub min_image_contrast: f32,
 }
 

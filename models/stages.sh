@@ -1,0 +1,22 @@
+#!/bin/bash
+# The README's table of the tracking loop's stages: each row one `models/mean-of-six.sh` run of
+# the shipped model, and of the README's seed-2 model when WORKDIR/pvtrack-s2.pvw exists (the
+# recipe of models/train.sh with --seed 2).
+# Usage: models/stages.sh WORKDIR   (as for models/mean-of-six.sh). About 10 min.
+set -euo pipefail
+WORK=${1:?usage: models/stages.sh WORKDIR}
+HERE=$(cd "$(dirname "$0")" && pwd)
+SHIPPED=$HERE/pvtrack.pvw
+row() { echo "$1 | $("$HERE/mean-of-six.sh" "$WORK" "${@:2}")"; }
+echo "row | KITTI-resim 17 (range) | open-field slope grove corridor crowd-crossing night stairs | robot mean"
+row "PVTrack" "$SHIPPED"
+row "points only" "$SHIPPED" --ablate no-image
+row "no footprint exemption" "$SHIPPED" --footprint-exempt-radius 0
+row "no centre smoothing" "$SHIPPED" --centre-gain 1
+row "no contrast gate" "$SHIPPED" --min-image-contrast 0
+row "no blending" "$SHIPPED" --blend-radius 0
+row "none of the three (the previous loop)" "$SHIPPED" --footprint-exempt-radius 0 --centre-gain 1 --min-image-contrast 0
+if [ -f "$WORK/pvtrack-s2.pvw" ]; then
+  row "seed 2, PVTrack" "$WORK/pvtrack-s2.pvw"
+  row "seed 2, points only" "$WORK/pvtrack-s2.pvw" --ablate no-image
+fi
