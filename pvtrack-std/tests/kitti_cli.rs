@@ -1,4 +1,5 @@
-//! End to end: the `pvtrack` binary's `kitti-info` and `show-frame` subcommands.
+//! End to end: the `pvtrack` binary's `kitti-info` and `show-frame` subcommands, and `eval` refusing
+//! tracking settings out of range.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -143,4 +144,22 @@ fn show_frame_names_the_missing_file() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("velodyne/000000.bin"), "{err}");
+}
+
+#[test]
+fn eval_refuses_tracking_settings_out_of_range_by_name() {
+    for (flag, bad) in [
+        ("--centre-gain", "2"),
+        ("--centre-gain", "0"),
+        ("--centre-gain", "NaN"),
+        ("--footprint-exempt-radius", "inf"),
+        ("--footprint-exempt-radius", "-0.1"),
+        ("--min-image-contrast", "nan"),
+    ] {
+        let setting = format!("{flag}={bad}");
+        let out = pvtrack(&["eval", "--data", "/nonexistent", &setting]);
+        assert!(!out.status.success(), "{setting}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag), "{setting}: {err}");
+    }
 }

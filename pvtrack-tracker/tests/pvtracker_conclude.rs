@@ -90,13 +90,19 @@ fn a_neighbour_beside_the_person_no_longer_fails_every_proposal() {
     // Without the exemption the window around the person holds the pair, too wide for one,
     // while the one around the neighbour reaches only half of the person: the answer jumps to
     // the neighbour. This is the switch seen on KITTI-resim scene 17.
-    let strict = PvTrackerConfig {
-        footprint_exempt_radius: 0.0,
-        ..RAW
-    };
-    let out = conclude_scans(strict, &pair, &[both]);
-    assert_eq!(out[0].state, TrackState::Tracking, "{out:?}");
-    assert!((out[0].bbox.center[1] - 0.875).abs() < 1e-4, "{out:?}");
+    // (A negative or NaN radius exempts nothing either.)
+    for radius in [0.0, -0.25, f32::NAN] {
+        let strict = PvTrackerConfig {
+            footprint_exempt_radius: radius,
+            ..RAW
+        };
+        let out = conclude_scans(strict, &pair, &[both]);
+        assert_eq!(out[0].state, TrackState::Tracking, "{radius}: {out:?}");
+        assert!(
+            (out[0].bbox.center[1] - 0.875).abs() < 1e-4,
+            "{radius}: {out:?}"
+        );
+    }
 
     // With it the proposal where the person was passes by height; the answer stays on them.
     let out = conclude_scans(RAW, &pair, &[both]);
@@ -127,8 +133,15 @@ fn a_found_centre_takes_part_of_the_way_from_the_paced_prediction() {
     let smoothed = x_of(&conclude_scans(gain, &person, &[&[still], &[ahead]]));
     assert!((smoothed[0] - 6.0).abs() < 1e-4, "{smoothed:?}");
     assert!((smoothed[1] - 6.08).abs() < 1e-4, "{smoothed:?}");
-    let raw = x_of(&conclude_scans(RAW, &person, &[&[still], &[ahead]]));
-    assert!((raw[1] - 6.1).abs() < 1e-4, "{raw:?}");
+    // Gain 1, and gains outside [0, 1) or NaN, leave the network's centre as it is.
+    for gain in [1.0, 1.5, -0.5, f32::NAN] {
+        let config = PvTrackerConfig {
+            centre_gain: gain,
+            ..PvTrackerConfig::DEFAULT
+        };
+        let raw = x_of(&conclude_scans(config, &person, &[&[still], &[ahead]]));
+        assert!((raw[1] - 6.1).abs() < 1e-4, "{gain}: {raw:?}");
+    }
 
     // Right after a missed scan the pace is a guess: the network's centre is taken whole.
     // The box is carried 0.08 m (the one step so far) into the scan after the miss, and the

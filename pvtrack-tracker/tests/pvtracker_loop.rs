@@ -435,13 +435,16 @@ fn a_dark_camera_frame_counts_as_none() {
     let blind = setup.with(PvTrackerConfig::DEFAULT, |t| walk_seeing(t, None, 6));
     let gated = setup.with(PvTrackerConfig::DEFAULT, |t| walk_seeing(t, Some(&dark), 6));
     assert_eq!(gated, blind);
-    let ungated = PvTrackerConfig {
-        min_image_contrast: 0.0,
-        ..PvTrackerConfig::DEFAULT
-    };
-    let seen = setup.with(ungated, |t| walk_seeing(t, Some(&dark), 6));
-    assert_ne!(
-        seen, blind,
-        "the dark frame reaches the network when not gated"
-    );
+    // A threshold of 0 (or NaN) gates nothing.
+    for threshold in [0.0, f32::NAN] {
+        let ungated = PvTrackerConfig {
+            min_image_contrast: threshold,
+            ..PvTrackerConfig::DEFAULT
+        };
+        let seen = setup.with(ungated, |t| walk_seeing(t, Some(&dark), 6));
+        assert_ne!(
+            seen, blind,
+            "the dark frame reaches the network ({threshold})"
+        );
+    }
 }

@@ -70,6 +70,22 @@ pub fn ablated(switches: &[AblationSwitch]) -> PvTrackerConfig {
     config
 }
 
+/// A finite number ≥ 0 (a radius, a contrast).
+fn non_negative(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("{text:?} is not a finite number ≥ 0")),
+    }
+}
+
+/// A gain in (0, 1].
+fn gain(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v > 0.0 && v <= 1.0 => Ok(v),
+        _ => Err(format!("{text:?} is not a gain in (0, 1]")),
+    }
+}
+
 /// Arguments of `pvtrack eval`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct EvalArgs {
@@ -113,16 +129,16 @@ pub struct EvalArgs {
     /// Override the distance from the last position within which a proposal passes the size
     /// priors by height alone (`PvTrackerConfig::footprint_exempt_radius`, metres; 0: never),
     /// for `--tracker pvtrack`.
-    #[arg(long)]
+    #[arg(long, value_parser = non_negative)]
     pub footprint_exempt_radius: Option<f32>,
     /// Override how much of the gap between the paced prediction and the network's centre the
     /// answer takes (`PvTrackerConfig::centre_gain`; 1: the network's centre as it is), for
     /// `--tracker pvtrack`.
-    #[arg(long)]
+    #[arg(long, value_parser = gain)]
     pub centre_gain: Option<f32>,
     /// Override the contrast (grey levels) below which a camera crop is not fed to the network
     /// (`PvTrackerConfig::min_image_contrast`; 0: every crop is), for `--tracker pvtrack`.
-    #[arg(long)]
+    #[arg(long, value_parser = non_negative)]
     pub min_image_contrast: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]

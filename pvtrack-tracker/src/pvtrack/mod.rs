@@ -338,8 +338,9 @@ impl SingleTracker for PvTracker<'_, '_> {
                     TEMPLATE_IMAGE_SIDE,
                     &mut self.buf.template.image,
                 );
-                self.buf.template.has_image =
-                    image_contrast(&self.buf.template.image) >= self.config.min_image_contrast;
+                let too_flat =
+                    image_contrast(&self.buf.template.image) < self.config.min_image_contrast;
+                self.buf.template.has_image = !too_flat;
             }
         }
         self.refresh_template();

@@ -25,7 +25,7 @@ pub fn person_tall(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
 
 /// The extents of a proposal's supporting points.
 struct Support {
-    /// Distinct supporting points.
+    /// Supporting points.
     count: usize,
     /// Narrower footprint extent, metres (whatever the proposal's heading).
     width: f32,

@@ -146,7 +146,9 @@ impl PvTracker<'_, '_> {
         let camera = camera.filter(|(view, image)| match view.rect() {
             Some(rect) => {
                 crop_image(image, &rect, SEARCH_IMAGE_SIDE, crop);
-                image_contrast(crop) >= min_contrast
+                // A NaN threshold gates nothing.
+                let too_flat = image_contrast(crop) < min_contrast;
+                !too_flat
             }
             None => false,
         });
@@ -243,7 +245,9 @@ impl PvTracker<'_, '_> {
         let exempt = self.config.footprint_exempt_radius;
         let crop = &self.buf.crop[..cropped];
         let best = order.iter().map(|&i| proposals[i]).find(|p| {
-            let near = p.center[0] * p.center[0] + p.center[1] * p.center[1] <= exempt * exempt;
+            let distance2 = p.center[0] * p.center[0] + p.center[1] * p.center[1];
+            // NaN or a non-positive radius exempts nothing.
+            let near = exempt > 0.0 && distance2 <= exempt * exempt;
             match (ablation.priors, near) {
                 (false, _) => true,
                 (true, true) => person_tall(crop, &p.center, p.yaw),
@@ -281,7 +285,8 @@ impl PvTracker<'_, '_> {
                 let gain = self.config.centre_gain;
                 let unbroken =
                     self.anti_shake.missing() == 0 && self.anti_shake.last_seen().is_some();
-                if unbroken && gain < 1.0 {
+                // Outside [0, 1) (or NaN) the network's centre stands as it is.
+                if unbroken && (0.0..1.0).contains(&gain) {
                     let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
                     for k in 0..2 {
                         let predicted = t.bbox.center[k] + step[k];
