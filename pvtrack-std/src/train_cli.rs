@@ -68,6 +68,18 @@ pub struct TrainArgs {
     /// Validation samples per epoch.
     #[arg(long, default_value_t = 256)]
     pub val_samples: usize,
+    /// Probability that a training sample is mirrored left-right (points, boxes, odometry,
+    /// the camera image and its calibration); 0 (the shipped model's recipe) draws nothing.
+    #[arg(long, default_value_t = 0.0, value_parser = probability)]
+    pub mirror: f32,
+}
+
+/// A probability in [0, 1].
+fn probability(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        _ => Err(format!("{text:?} is not a probability in [0, 1]")),
+    }
 }
 
 /// The scenes of a tracking folder: its `label_02/SSSS.txt` files.
@@ -238,6 +250,7 @@ pub fn run_train(args: &TrainArgs) -> Result<(), Box<dyn std::error::Error>> {
             .clone()
             .unwrap_or_else(|| args.out.with_extension("ckpt")),
         resume: args.resume,
+        mirror: args.mirror,
     };
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(

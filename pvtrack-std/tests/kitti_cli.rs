@@ -1,5 +1,5 @@
-//! End to end: the `pvtrack` binary's `kitti-info` and `show-frame` subcommands, and `eval` refusing
-//! tracking settings out of range.
+//! End to end: the `pvtrack` binary's `kitti-info` and `show-frame` subcommands, and `eval` and
+//! `train` refusing settings out of range.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -161,5 +161,23 @@ fn eval_refuses_tracking_settings_out_of_range_by_name() {
         assert!(!out.status.success(), "{setting}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(flag), "{setting}: {err}");
+    }
+}
+
+#[test]
+fn train_refuses_a_mirror_probability_out_of_range() {
+    for bad in ["1.5", "-0.1", "NaN"] {
+        let setting = format!("--mirror={bad}");
+        let out = pvtrack(&[
+            "train",
+            "--data",
+            "/nonexistent",
+            "--out",
+            "/nonexistent/m.pvw",
+            &setting,
+        ]);
+        assert!(!out.status.success(), "{setting}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--mirror"), "{setting}: {err}");
     }
 }

@@ -68,6 +68,7 @@ fn config(dir: &std::path::Path, epochs: usize, batch: usize, lr: f64) -> TrainC
         out: dir.join("model.pvw"),
         checkpoint: dir.join("model.ckpt"),
         resume: false,
+        mirror: 0.0,
     }
 }
 
@@ -94,6 +95,49 @@ fn the_truth_is_at_the_region_centre_when_the_box_is_not_perturbed() {
             .make(&t, 0, &mut SplitMix64::new(0), &still)
             .unwrap()
             .is_none());
+    })
+    .unwrap();
+}
+
+#[test]
+fn a_mirrored_sample_still_has_its_truth_where_the_region_says() {
+    // The tracklet walks off the x axis with a heading, so a half-mirrored world (points
+    // mirrored, box not, or the other way) would put the truth off centre.
+    let t = tracklet(3, 0.0);
+    let mirrored = Augment {
+        offset_sigma: [0.0, 0.0],
+        template_sigma: 0.0,
+        mirror: 1.0,
+        ..Augment::VALIDATE
+    };
+    let plain = Augment {
+        mirror: 0.0,
+        ..mirrored
+    };
+    with_sample_maker(|maker| {
+        let mut sample = |augment: &Augment| {
+            let s = maker
+                .make(&t, 2, &mut SplitMix64::new(1), augment)
+                .unwrap()
+                .unwrap();
+            let points: Vec<Vec<f32>> = s.search.points.to_vec2().unwrap();
+            (s.target, points)
+        };
+        let (target, points) = sample(&mirrored);
+        let (plain_target, plain_points) = sample(&plain);
+        for v in target.center {
+            assert!(v.abs() < 1e-4, "{:?}", target.center);
+        }
+        assert!(target.yaw.abs() < 1e-5 && plain_target.yaw.abs() < 1e-5);
+        // Nothing here is drawn at random, so the mirrored region is the plain one mirrored.
+        for (p, q) in points.iter().zip(&plain_points) {
+            let d = (p[0] - q[0]).abs() + (p[1] + q[1]).abs() + (p[2] - q[2]).abs();
+            assert!(d < 1e-4, "{p:?} vs {q:?}");
+        }
+        assert!(
+            points.iter().any(|p| p[1].abs() > 0.1),
+            "a region with width"
+        );
     })
     .unwrap();
 }

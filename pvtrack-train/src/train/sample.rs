@@ -7,7 +7,8 @@
 //!   the odometry (the offset the tracker really meets from one scan to the next);
 //! - augmentation: a small tilt of the scan about the target (platform shake), point dropout,
 //!   colour jitter of the camera crops, and whole inputs or stages dropped so the runtime
-//!   ablation switches meet inputs the model has seen.
+//!   ablation switches meet inputs the model has seen; optionally the whole sample mirrored
+//!   left-right (`Augment::mirror`, [`super::flip`]).
 
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 use pvtrack_nn::Weights;
@@ -18,6 +19,7 @@ use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, SingleTracker};
 
 use super::data::{TrackFrame, Tracklet};
+use super::flip::mirrored_frame;
 use super::TrainError;
 use crate::network::{BranchKind, BranchTensors};
 use crate::rng::SplitMix64;
@@ -70,6 +72,9 @@ pub struct Augment {
     pub no_points: f32,
     /// Probability that a sample runs without the SPVT.
     pub no_spvt: f32,
+    /// Probability that a sample's frames are mirrored left-right ([`super::flip`]). At 0 no
+    /// draw is made, so the samples are those of a run without the option.
+    pub mirror: f32,
 }
 
 impl Augment {
@@ -83,6 +88,7 @@ impl Augment {
         no_image: 0.2,
         no_points: 0.1,
         no_spvt: 0.1,
+        mirror: 0.0,
     };
 
     /// Validation: the same perturbation of the search box, nothing else.
@@ -95,6 +101,7 @@ impl Augment {
         no_image: 0.0,
         no_points: 0.0,
         no_spvt: 0.0,
+        mirror: 0.0,
     };
 }
 
@@ -206,6 +213,13 @@ impl SampleMaker<'_, '_> {
             tracklet.frames.get(t),
         ) else {
             return Ok(None);
+        };
+        let mirrored;
+        let (first, previous, current) = if augment.mirror > 0.0 && chance(rng, augment.mirror) {
+            mirrored = [first, previous, current].map(mirrored_frame);
+            (&mirrored[0], &mirrored[1], &mirrored[2])
+        } else {
+            (first, previous, current)
         };
         if self
             .tracker

@@ -41,6 +41,8 @@ pub struct TrainConfig {
     pub checkpoint: PathBuf,
     /// Continue from `checkpoint` if it exists.
     pub resume: bool,
+    /// Probability that a training sample is mirrored left-right (`Augment::mirror`).
+    pub mirror: f32,
 }
 
 /// What a checkpoint holds.
@@ -279,6 +281,10 @@ pub fn train(
         }
     };
     let validation_set = validation_items(validation, config.validation_samples, config.seed);
+    let augment = Augment {
+        mirror: config.mirror,
+        ..Augment::TRAIN
+    };
     let mut reports = Vec::new();
     for epoch in first_epoch..config.epochs {
         let start = Instant::now();
@@ -295,14 +301,7 @@ pub fn train(
                 .map(|(i, &(k, f))| (k, f, sample_seed(config.seed, epoch, b * config.batch + i)))
                 .collect();
             let scale = 1.0 / items.len() as f64;
-            let r = parallel(
-                &net,
-                train,
-                &items,
-                config.workers,
-                &Augment::TRAIN,
-                Some(scale),
-            )?;
+            let r = parallel(&net, train, &items, config.workers, &augment, Some(scale))?;
             if let Some(grads) = &r.grads {
                 adam.step(grads, lr)?;
             }
