@@ -160,10 +160,20 @@ pub fn image_contrast(crop: &[f32]) -> f32 {
     }
     let luminance = |px: &[f32]| (px[0] + px[1] + px[2]) / 3.0;
     let mean = pixels.clone().map(luminance).sum::<f32>() / n as f32;
-    let squared = |px: &[f32]| (luminance(px) - mean) * (luminance(px) - mean);
+    let squared = |px: &[f32]| {
+        let d = luminance(px) - mean;
+        d * d
+    };
     let variance = pixels.map(squared).sum::<f32>() / n as f32;
     // Normalised units are (v / 255 − 0.5) / 0.25: one of them is 63.75 grey levels.
     libm::sqrtf(variance) * 63.75
+}
+
+/// Whether a camera crop shows something: its [`image_contrast`] is at least `min_contrast`
+/// grey levels. A NaN threshold gates nothing.
+pub fn shows_something(crop: &[f32], min_contrast: f32) -> bool {
+    let too_flat = image_contrast(crop) < min_contrast;
+    !too_flat
 }
 
 /// Resamples `rect` of `image` bilinearly to `out [side, side, 3]` (HWC), normalised to

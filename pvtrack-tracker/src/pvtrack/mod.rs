@@ -11,7 +11,7 @@ use pvtrack_geometry::{Box3, Calib, Isometry, Point};
 
 use crate::anti_shake::{AntiShake, AntiShakeConfig};
 use crate::config::*;
-use crate::network::view::{crop_image, image_contrast, View};
+use crate::network::view::{crop_image, shows_something, View};
 use crate::network::{BranchInput, Network, NetworkArena, NO_CELL};
 use crate::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState};
 
@@ -92,7 +92,7 @@ pub struct PvTrackerConfig {
     /// / 69.8, 0.6 → 58.1 / 70.0, 0.5 → 57.0 / 70.0.
     pub centre_gain: f32,
     /// A camera crop whose luminance deviates by less than this (grey levels, 0–255; see
-    /// [`image_contrast`]) shows nothing and is not fed to the network: the template or
+    /// [`image_contrast`](crate::network::view::image_contrast)) shows nothing and is not fed to the network: the template or
     /// search branch runs as without a camera (a dark night; the network trained on 20 % of
     /// samples without one). Measured as for `footprint_exempt_radius` (robot mean; crowd /
     /// night): 0 → 69.3 (53.8 / 71.0), 16 → 70.8 (58.9 / 76.2), 20 → 70.8 (58.4 / 76.2);
@@ -338,9 +338,8 @@ impl SingleTracker for PvTracker<'_, '_> {
                     TEMPLATE_IMAGE_SIDE,
                     &mut self.buf.template.image,
                 );
-                let too_flat =
-                    image_contrast(&self.buf.template.image) < self.config.min_image_contrast;
-                self.buf.template.has_image = !too_flat;
+                self.buf.template.has_image =
+                    shows_something(&self.buf.template.image, self.config.min_image_contrast);
             }
         }
         self.refresh_template();

@@ -13,7 +13,7 @@ use super::{
 };
 use crate::baseline::scan_interval;
 use crate::config::*;
-use crate::network::view::{crop_image, image_contrast, View};
+use crate::network::view::{crop_image, shows_something, View};
 use crate::network::{BranchInput, Proposal, Stages};
 use crate::{Frame, Odometry, TrackOutput, TrackState};
 
@@ -142,13 +142,11 @@ impl PvTracker<'_, '_> {
         };
         // A crop too flat to show anything (a dark night) is no camera: the virtual view.
         let min_contrast = self.config.min_image_contrast;
-        let crop = &mut self.buf.search.image;
+        let search_image = &mut self.buf.search.image;
         let camera = camera.filter(|(view, image)| match view.rect() {
             Some(rect) => {
-                crop_image(image, &rect, SEARCH_IMAGE_SIDE, crop);
-                // A NaN threshold gates nothing.
-                let too_flat = image_contrast(crop) < min_contrast;
-                !too_flat
+                crop_image(image, &rect, SEARCH_IMAGE_SIDE, search_image);
+                shows_something(search_image, min_contrast)
             }
             None => false,
         });
@@ -265,7 +263,7 @@ impl PvTracker<'_, '_> {
         };
 
         let found = best.filter(|_| accepted).and_then(|p| {
-            let z = match ground_under(&self.buf.crop[..cropped], &p.center) {
+            let z = match ground_under(crop, &p.center) {
                 Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
                 _ => p.center[2],
             };
