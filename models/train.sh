@@ -1,7 +1,8 @@
 #!/bin/bash
 # Makes the training data with the simulator and trains the shipped model (models/pvtrack.pvw).
 # Usage: models/train.sh WORKDIR   (about 12 GB of simulated data go into WORKDIR)
-# The log of the run that made the shipped model is models/train.log.
+# The log of the run that made the shipped model is models/train.log; the range offset it needs
+# (PvTrackerConfig::range_offset) is measured on the robot folders last, models/calibrate.log.
 set -euo pipefail
 WORK=${1:?usage: models/train.sh WORKDIR}
 REPO=$(cd "$(dirname "$0")/.." && pwd)
@@ -31,3 +32,6 @@ for s in 0 1 2 4 7 9 10 11 12 13 14 15 16; do KITTI+=(--data kitti-$s); done
 $P train "${KITTI[@]}" "${ROBOT[@]}" --val kitti-val --val-scenes 17 \
   --epochs 12 --decay-every 5 --lr 5e-4 --batch 32 --seed 1 \
   --out "$REPO/models/pvtrack.pvw" --checkpoint "$WORK/pvtrack.ckpt" "${@:2}"
+# The model's centre sits short of the person along the line from the LiDAR: measure the
+# offset on the robot folders (they carry odometry; the KITTI-resim scenes' driving car lags).
+$P calibrate "${ROBOT[@]}" --model "$REPO/models/pvtrack.pvw"

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use pvtrack_sim::robot::TARGET_ID;
 
 use crate::eval::render::render_frame;
-use crate::eval::{evaluate, plot, EvalArgs, TrackerKind};
+use crate::eval::{evaluate, plot, EvalArgs};
 use crate::kitti::{write_image, TrackingDir};
 use crate::sim_cli::{sim_robot, SimRobotArgs};
 
@@ -68,26 +68,9 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
         scene.display()
     );
     let eval = EvalArgs {
-        data: scene.clone(),
-        scenes: "0".parse()?,
-        category: "Pedestrian".into(),
-        tracker: TrackerKind::Pvtrack,
-        model: Some(model.clone()),
-        perturb: None,
-        perturb_seed: 1,
-        ablate: Vec::new(),
-        yaw_gain: None,
-        walk_gain: None,
-        blend_radius: None,
-        footprint_exempt_radius: None,
-        centre_gain: None,
-        min_image_contrast: None,
-        json: false,
         plot: true,
         out: args.out.clone(),
-        results: None,
-        render: None,
-        limit: None,
+        ..EvalArgs::pvtrack(scene.clone(), "0".parse()?, model.clone())
     };
     let (runs, report) = evaluate(&eval)?;
     print!("{}", report.table());

@@ -2,6 +2,7 @@
 #![deny(missing_docs)]
 
 pub mod bench;
+pub mod calibrate;
 pub mod camera;
 pub mod data_dir;
 pub mod demo;

@@ -37,26 +37,10 @@ fn simulate(labels: &Path, out: &Path) {
 
 fn args(data: &Path) -> EvalArgs {
     EvalArgs {
-        data: data.to_path_buf(),
-        scenes: "17".parse().unwrap(),
-        category: "Pedestrian".into(),
         tracker: TrackerKind::Baseline,
         model: None,
-        perturb: None,
-        perturb_seed: 1,
-        ablate: Vec::new(),
-        yaw_gain: None,
-        walk_gain: None,
-        blend_radius: None,
-        footprint_exempt_radius: None,
-        centre_gain: None,
-        min_image_contrast: None,
-        json: false,
-        plot: false,
         out: data.join("eval"),
-        results: None,
-        render: None,
-        limit: None,
+        ..EvalArgs::pvtrack(data.to_path_buf(), "17".parse().unwrap(), PathBuf::new())
     }
 }
 

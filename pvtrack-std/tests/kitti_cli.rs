@@ -155,6 +155,9 @@ fn eval_refuses_tracking_settings_out_of_range_by_name() {
         ("--footprint-exempt-radius", "inf"),
         ("--footprint-exempt-radius", "-0.1"),
         ("--min-image-contrast", "nan"),
+        ("--range-offset", "0.6"),
+        ("--range-offset", "-inf"),
+        ("--range-offset", "NaN"),
     ] {
         let setting = format!("{flag}={bad}");
         let out = pvtrack(&["eval", "--data", "/nonexistent", &setting]);

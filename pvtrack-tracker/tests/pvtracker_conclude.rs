@@ -1,7 +1,7 @@
 //! The last stage's choices, driven by hand-made proposals through `PvTracker::conclude` (the
 //! network's own proposals, from seeded weights, land anywhere): a neighbour beside the person
-//! no longer fails every proposal on them, and a found centre takes part of the way from the
-//! paced prediction.
+//! no longer fails every proposal on them, a found centre takes part of the way from the
+//! paced prediction, and the range offset moves it away from the sensor.
 
 #[path = "network_support.rs"]
 mod network_support;
@@ -75,8 +75,10 @@ fn conclude_scans(
     outputs
 }
 
+/// The network's centre as it is: no smoothing, no range offset.
 const RAW: PvTrackerConfig = PvTrackerConfig {
     centre_gain: 1.0,
+    range_offset: 0.0,
     ..PvTrackerConfig::DEFAULT
 };
 
@@ -128,7 +130,7 @@ fn a_found_centre_takes_part_of_the_way_from_the_paced_prediction() {
     // predicted still (one centre so far) and takes 0.8 of its 0.1 m.
     let gain = PvTrackerConfig {
         centre_gain: 0.8,
-        ..PvTrackerConfig::DEFAULT
+        ..RAW
     };
     let smoothed = x_of(&conclude_scans(gain, &person, &[&[still], &[ahead]]));
     assert!((smoothed[0] - 6.0).abs() < 1e-4, "{smoothed:?}");
@@ -137,7 +139,7 @@ fn a_found_centre_takes_part_of_the_way_from_the_paced_prediction() {
     for gain in [1.0, 1.5, -0.5, f32::NAN] {
         let config = PvTrackerConfig {
             centre_gain: gain,
-            ..PvTrackerConfig::DEFAULT
+            ..RAW
         };
         let raw = x_of(&conclude_scans(config, &person, &[&[still], &[ahead]]));
         assert!((raw[1] - 6.1).abs() < 1e-4, "{gain}: {raw:?}");
@@ -150,4 +152,33 @@ fn a_found_centre_takes_part_of_the_way_from_the_paced_prediction() {
     assert_eq!(out[2].state, TrackState::Compensating, "{out:?}");
     assert_eq!(out[3].state, TrackState::Tracking, "{out:?}");
     assert!((out[3].bbox.center[0] - 6.26).abs() < 1e-4, "{out:?}");
+}
+
+#[test]
+fn a_range_offset_moves_the_found_centre_along_the_line_from_the_sensor() {
+    // The person is 6 m ahead of the LiDAR (at the origin): away from it is +x.
+    let person = scene(6.0, &PERSON);
+    let side = proposal(0.0, 0.2, 0.9);
+    for (offset, expected) in [(0.04, 6.04), (-0.04, 5.96), (0.0, 6.0), (f32::NAN, 6.0)] {
+        let config = PvTrackerConfig {
+            range_offset: offset,
+            ..RAW
+        };
+        let out = conclude_scans(config, &person, &[&[proposal(0.0, 0.0, 0.9)]]);
+        assert!(
+            (out[0].bbox.center[0] - expected).abs() < 1e-4,
+            "{offset}: {out:?}"
+        );
+        assert!(out[0].bbox.center[1].abs() < 1e-4, "{offset}: {out:?}");
+    }
+    // A centre off the axis moves along its own line from the sensor, by the same length.
+    let config = PvTrackerConfig {
+        range_offset: 0.05,
+        ..RAW
+    };
+    let out = conclude_scans(config, &person, &[&[side]])[0].bbox.center;
+    let plain = conclude_scans(RAW, &person, &[&[side]])[0].bbox.center;
+    let (r, r0) = (out[0].hypot(out[1]), plain[0].hypot(plain[1]));
+    assert!((r - r0 - 0.05).abs() < 1e-4, "{out:?} vs {plain:?}");
+    assert!((out[1] / out[0] - plain[1] / plain[0]).abs() < 1e-5);
 }

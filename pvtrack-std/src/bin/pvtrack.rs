@@ -32,6 +32,8 @@ enum Command {
     Bench(pvtrack_std::bench::BenchArgs),
     /// Train the network on KITTI-layout folders and export the weights container.
     Train(pvtrack_std::train_cli::TrainArgs),
+    /// Measure the range offset a model needs (its centre short of the person), tracking on training folders.
+    Calibrate(pvtrack_std::calibrate::CalibrateArgs),
     /// Quantize a model's linear weights to int8 (a scale per output channel): a quarter of the bytes.
     Quantize(pvtrack_std::quantize::QuantizeArgs),
     /// Replay a LiDAR capture: decode, pair with camera frames, track, report on the link.
@@ -54,6 +56,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => pvtrack_std::eval::run_eval(&args),
         Command::Bench(args) => pvtrack_std::bench::run_bench(&args),
         Command::Train(args) => pvtrack_std::train_cli::run_train(&args),
+        Command::Calibrate(args) => pvtrack_std::calibrate::run_calibrate(&args),
         Command::Quantize(args) => pvtrack_std::quantize::run_quantize(&args),
         Command::Replay(args) => pvtrack_std::replay::run_replay(&args),
         Command::Live(args) => pvtrack_std::replay::run_live(&args),

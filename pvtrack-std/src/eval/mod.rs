@@ -4,6 +4,7 @@
 //! following labelled scan; every frame, the first included, is scored by
 //! 3D IoU and centre distance against the label; frames are pooled.
 
+pub mod bias;
 pub mod odometry;
 pub mod plot;
 pub mod render;
@@ -78,6 +79,14 @@ fn non_negative(text: &str) -> Result<f32, String> {
     }
 }
 
+/// A finite offset within ±0.5 m (a correction of centimetres, not a jump).
+fn small_offset(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.abs() <= 0.5 => Ok(v),
+        _ => Err(format!("{text:?} is not an offset within ±0.5 m")),
+    }
+}
+
 /// A gain in (0, 1].
 fn gain(text: &str) -> Result<f32, String> {
     match text.parse::<f32>() {
@@ -140,6 +149,10 @@ pub struct EvalArgs {
     /// (`PvTrackerConfig::min_image_contrast`; 0: every crop is), for `--tracker pvtrack`.
     #[arg(long, value_parser = non_negative)]
     pub min_image_contrast: Option<f32>,
+    /// Override how far the found centre moves away from the sensor
+    /// (`PvTrackerConfig::range_offset`, metres; 0: not moved), for `--tracker pvtrack`.
+    #[arg(long, value_parser = small_offset, allow_negative_numbers = true)]
+    pub range_offset: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -158,6 +171,36 @@ pub struct EvalArgs {
     /// Stop after this many tracklets (for quick looks).
     #[arg(long)]
     pub limit: Option<usize>,
+}
+
+impl EvalArgs {
+    /// PVTrack with `model` and its default settings on the pedestrians of `scenes` in `data`,
+    /// a text report and nothing written: `pvtrack eval`'s defaults.
+    pub fn pvtrack(data: PathBuf, scenes: SceneList, model: PathBuf) -> Self {
+        Self {
+            data,
+            scenes,
+            category: "Pedestrian".into(),
+            tracker: TrackerKind::Pvtrack,
+            model: Some(model),
+            perturb: None,
+            perturb_seed: 1,
+            ablate: Vec::new(),
+            yaw_gain: None,
+            walk_gain: None,
+            blend_radius: None,
+            footprint_exempt_radius: None,
+            centre_gain: None,
+            min_image_contrast: None,
+            range_offset: None,
+            json: false,
+            plot: false,
+            out: PathBuf::from("out/eval"),
+            results: None,
+            render: None,
+            limit: None,
+        }
+    }
 }
 
 /// One tracklet's run: the tracker's output for every frame.
@@ -207,6 +250,9 @@ fn run_tracklet_with(
             }
             if let Some(contrast) = args.min_image_contrast {
                 config.min_image_contrast = contrast;
+            }
+            if let Some(offset) = args.range_offset {
+                config.range_offset = offset;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             Ok(run_tracklet(
@@ -301,11 +347,10 @@ pub fn score(run: &TrackletRun) -> (Ope, usize) {
     (ope, lost)
 }
 
-/// Runs the whole evaluation, both cores, with a progress bar on stderr.
+/// Runs the whole evaluation `args` asks for.
 pub fn evaluate(
     args: &EvalArgs,
 ) -> Result<(Vec<TrackletRun>, EvalReport), Box<dyn std::error::Error>> {
-    use rayon::prelude::*;
     let dir = match KittiDir::open(&args.data)? {
         KittiDir::Tracking(d) => d,
         KittiDir::Object(_) => {
@@ -333,10 +378,16 @@ pub fn evaluate(
         )
         .into());
     }
+    let model = load_model(args)?;
+    evaluate_model(args, &dir, &tracklets, model.as_ref())
+}
+
+/// The model `args` names, perturbed as they ask; `None` for the baseline.
+fn load_model(args: &EvalArgs) -> Result<Option<ModelFile>, Box<dyn std::error::Error>> {
     if args.perturb.is_some() && args.tracker != TrackerKind::Pvtrack {
         return Err("--perturb scales a model's weights: it needs --tracker pvtrack".into());
     }
-    let model = match (&args.model, args.tracker) {
+    Ok(match (&args.model, args.tracker) {
         (Some(path), TrackerKind::Pvtrack) => {
             let m = ModelFile::read(path)?;
             m.network()?; // fail once, up front, on a bad file
@@ -350,7 +401,18 @@ pub fn evaluate(
         }
         (None, TrackerKind::Pvtrack) => return Err("--tracker pvtrack needs --model FILE".into()),
         _ => None,
-    };
+    })
+}
+
+/// Runs `tracklets` of `dir` through the tracker `args` names with `model` (both cores, a
+/// progress bar on stderr) and scores them.
+pub fn evaluate_model(
+    args: &EvalArgs,
+    dir: &TrackingDir,
+    tracklets: &[Tracklet],
+    model: Option<&ModelFile>,
+) -> Result<(Vec<TrackletRun>, EvalReport), Box<dyn std::error::Error>> {
+    use rayon::prelude::*;
     let calibs = args
         .scenes
         .0
@@ -371,7 +433,7 @@ pub fn evaluate(
     let runs = tracklets
         .par_iter()
         .map(|t| {
-            let run = run_tracklet_with(&dir, &calibs[&t.scene], t, args, model.as_ref());
+            let run = run_tracklet_with(dir, &calibs[&t.scene], t, args, model);
             bar.inc(t.frames.len() as u64);
             run
         })

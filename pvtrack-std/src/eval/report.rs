@@ -10,6 +10,7 @@ use pvtrack_tracker::metrics::{Ope, THRESHOLDS};
 use pvtrack_tracker::TrackState;
 use serde::Serialize;
 
+use super::bias::{CentreBias, ON_TARGET};
 use super::{score, EvalArgs, TrackletRun};
 use crate::kitti::{write_label_02, KittiError, Label, Rectification, TrackLabel, TrackingDir};
 
@@ -58,6 +59,8 @@ pub struct EvalReport {
     pub success_curve: Vec<f32>,
     /// The pooled precision curve, 21 values over distance thresholds 0..2 m.
     pub precision_curve: Vec<f32>,
+    /// The mean horizontal centre error over the frames on target.
+    pub centre_bias: CentreBias,
     /// Per tracklet.
     pub tracklets: Vec<TrackletReport>,
 }
@@ -97,6 +100,7 @@ impl EvalReport {
             wall_seconds: wall.as_secs_f64(),
             success_curve: pooled.success_curve().to_vec(),
             precision_curve: pooled.precision_curve().to_vec(),
+            centre_bias: CentreBias::of_runs(runs),
             tracklets,
         }
     }
@@ -129,6 +133,16 @@ impl EvalReport {
             s,
             "speed      {:.1} frames/s (tracker only, one thread), {:.1} s wall",
             self.fps, self.wall_seconds
+        );
+        let b = &self.centre_bias;
+        let _ = writeln!(
+            s,
+            "centre     {:+.1} cm along the heading, {:+.1} cm to its left, {:+.1} cm toward the \
+             sensor (mean of {} frames within {ON_TARGET} m)",
+            100.0 * b.along,
+            100.0 * b.across,
+            100.0 * b.toward_sensor,
+            b.frames
         );
         debug_assert_eq!(self.success_curve.len(), THRESHOLDS);
         s

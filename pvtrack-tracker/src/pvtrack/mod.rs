@@ -99,6 +99,16 @@ pub struct PvTrackerConfig {
     /// KITTI-resim 17 unchanged. Night's Success changes between 10 and 14, crowd-crossing's
     /// from 6 on, the other scenes' not below 25.
     pub min_image_contrast: f32,
+    /// Metres the found centre moves away from the sensor, along the horizontal line from the
+    /// LiDAR to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the
+    /// shipped model's centre sits short of the true one along that line: 3.2 cm over the 14
+    /// robot training folders. `pvtrack calibrate` fits the offset that takes that lean to zero
+    /// there: 0.027 m (`models/calibrate.log`). The KITTI-resim training scenes are left out of
+    /// the fit: their car drives and no odometry says so, and the lag adds up to 11 cm of
+    /// lean the other way (with them: 0.013 m). Measured as for `footprint_exempt_radius`: 0 →
+    /// 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 → 62.4 / 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 /
+    /// 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 / 70.6.
+    pub range_offset: f32,
 }
 
 impl PvTrackerConfig {
@@ -112,6 +122,7 @@ impl PvTrackerConfig {
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
         min_image_contrast: 16.0,
+        range_offset: 0.027,
     };
 }
 

@@ -262,12 +262,14 @@ impl PvTracker<'_, '_> {
             None => false,
         };
 
+        let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&local_to_sensor.inverse());
         let found = best.filter(|_| accepted).and_then(|p| {
             let z = match ground_under(crop, &p.center) {
                 Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
                 _ => p.center[2],
             };
-            let local = Point::new(p.center[0], p.center[1], z, 0.0);
+            let [x, y] = away_from(&sensor, p.center, self.config.range_offset);
+            let local = Point::new(x, y, z, 0.0);
             let c = local.transformed(&local_to_sensor);
             let moved = Box3 {
                 center: [c.x, c.y, c.z],
@@ -324,4 +326,18 @@ impl PvTracker<'_, '_> {
         self.state = Some(t);
         output
     }
+}
+
+/// `centre`'s horizontal position moved `offset` metres away from `sensor` (same frame); as it
+/// is for a zero, negative-zero or NaN offset, or a centre on top of the sensor.
+fn away_from(sensor: &Point, centre: [f32; 3], offset: f32) -> [f32; 2] {
+    let (dx, dy) = (centre[0] - sensor.x, centre[1] - sensor.y);
+    let range = libm::sqrtf(dx * dx + dy * dy);
+    if offset == 0.0 || !offset.is_finite() || range.is_nan() || range <= 1e-3 {
+        return [centre[0], centre[1]];
+    }
+    [
+        centre[0] + offset * dx / range,
+        centre[1] + offset * dy / range,
+    ]
 }
