@@ -1,6 +1,6 @@
 //! Dense products: dot products, matmul and the torch-style `Linear` layer.
 //!
-//! Every sum runs over [`LANES`] independent accumulators (element `i` goes to lane `i % LANES`,
+//! Every sum runs over `LANES` independent accumulators (element `i` goes to lane `i % LANES`,
 //! the tail after the last full chunk is summed separately), then the lanes are folded in a
 //! fixed tree. The order never depends on the data, and the x86-64 SSE2 path performs the same
 //! per-lane multiply and add as the portable loop, so Cortex-M7 and x86-64 give the same bits.

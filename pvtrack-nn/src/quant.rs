@@ -4,7 +4,7 @@
 //! row never overflows) and per row, which for a `Linear` weight `[out, in]` is per output
 //! channel: one row's large weights do not coarsen another row's. Kernels never compute in
 //! int8; they turn a row back into `f32` with [`dequantize`] as they pack it (see
-//! [`crate::gemm`]), so an int8 layer gives exactly the bits of the `f32` layer whose weights
+//! `crate::gemm`), so an int8 layer gives exactly the bits of the `f32` layer whose weights
 //! are the dequantized values, on every target.
 
 use crate::error::NnError;

@@ -3,7 +3,7 @@
 //! Segment layout: byte 0 is a header — bit 7 *first*, bit 6 *last*, bits
 //! 0..=5 the segment's index in its transfer. The first segment's byte 1 is
 //! the frame's length; the rest is the unstuffed frame of
-//! [`encode_frame`](super::encode_frame) (version, postcard, CRC-32), whose
+//! [`super::encode_frame`] (version, postcard, CRC-32), whose
 //! CRC also catches a lost segment the header missed. CAN needs no COBS: its
 //! own framing delimits segments.
 //!

@@ -4,7 +4,7 @@
 //!
 //! Every op that carries a gradient is a candle op. Where the no_std forward makes a discrete
 //! choice — FPS centres, kNN groups, cell assignment and IDW neighbours (on the inputs, in
-//! [`BranchTensors::prepare`]), the argmax over the last attention map, FPS and ball query over
+//! `BranchTensors::prepare`), the argmax over the last attention map, FPS and ball query over
 //! the votes (in the HPN) — the same `pvtrack-geometry` function runs on the host and its
 //! indices enter as u32 tensors for `index_select`. Gradients therefore reach every parameter
 //! but not those choices, as in PointNet++-style training.
