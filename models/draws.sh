@@ -1,0 +1,40 @@
+#!/bin/bash
+# Six evaluation draws of MODEL with the given `pvtrack eval` options: the model as it is (draw
+# 0) and with five weight perturbations (`--perturb 1e-5 --perturb-seed 1..5`), on KITTI-resim
+# scene 17 and the 21 robot scenes (7 scenarios x seeds 1-3, 100 VLP-16 scans). One line per
+# draw, in the order they finish: "DRAW KITTI-resim open-field slope grove corridor
+# crowd-crossing night stairs", each scenario the mean of its three seeds. What
+# models/mean-of-six.sh and models/int8.sh summarise.
+# Usage: models/draws.sh WORKDIR MODEL [EVAL OPTIONS...]   (WORKDIR/kitti-val as made by
+# models/train.sh; the robot scenes are simulated into WORKDIR/val/ and val2/ if missing).
+set -euo pipefail
+WORK=${1:?usage: models/draws.sh WORKDIR MODEL [EVAL OPTIONS...]}
+MODEL=${2:?usage: models/draws.sh WORKDIR MODEL [EVAL OPTIONS...]}
+shift 2
+REPO=$(cd "$(dirname "$0")/.." && pwd)
+export P=$REPO/target/release/pvtrack WORK MODEL OPTIONS="$*"
+for sc in open-field slope grove corridor crowd-crossing night stairs; do
+  [ -d "$WORK/val/robot-$sc" ] || $P sim robot --scenario $sc --seed 1 --frames 100 --out "$WORK/val/robot-$sc" >/dev/null
+  for seed in 2 3; do
+    d=$WORK/val2/robot-$sc-$seed
+    [ -d "$d" ] || $P sim robot --scenario $sc --seed $seed --frames 100 --out "$d" >/dev/null
+  done
+done
+one() { # draw (0: the model as it is)
+  local extra=() line s sum
+  [ "$1" != 0 ] && extra=(--perturb 1e-5 --perturb-seed "$1")
+  # shellcheck disable=SC2086 # OPTIONS are words
+  line="$1 $($P eval --data "$WORK/kitti-val" --scenes 17 --tracker pvtrack --model "$MODEL" "${extra[@]}" $OPTIONS --json | jq .success)"
+  for sc in open-field slope grove corridor crowd-crossing night stairs; do
+    sum=0
+    for d in "$WORK/val/robot-$sc" "$WORK/val2/robot-$sc-2" "$WORK/val2/robot-$sc-3"; do
+      # shellcheck disable=SC2086
+      s=$($P eval --data "$d" --scenes 0 --tracker pvtrack --model "$MODEL" "${extra[@]}" $OPTIONS --json | jq .success)
+      sum=$(echo "$sum + $s" | bc -l)
+    done
+    line="$line $(echo "$sum / 3" | bc -l)"
+  done
+  echo "$line"
+}
+export -f one
+seq 0 5 | xargs -P2 -I{} bash -c 'one {}'
