@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use crate::eval::bias::CentreBias;
-use crate::eval::{evaluate_model, EvalArgs};
-use crate::kitti::{read_tracklets, Category, KittiDir, SceneList, TrackingDir, Tracklet};
+use crate::eval::{evaluate_model, open_tracking, tracklets_of, EvalArgs};
+use crate::kitti::{Category, SceneList, TrackingDir, Tracklet};
 use crate::model::ModelFile;
 
 /// The slopes (metres of lean removed per metre of offset) a secant step may assume: outside
@@ -55,16 +55,8 @@ struct Folder {
 }
 
 fn open_folder(data: &Path, model: &Path) -> Result<Folder, Box<dyn std::error::Error>> {
-    let dir = match KittiDir::open(data)? {
-        KittiDir::Tracking(d) => d,
-        KittiDir::Object(_) => {
-            return Err(format!("{}: not a tracking folder", data.display()).into());
-        }
-    };
-    let tracklets: Vec<Tracklet> = read_tracklets(&dir, &dir.scenes()?)?
-        .into_iter()
-        .filter(|t| t.category == Category::Pedestrian)
-        .collect();
+    let dir = open_tracking(data, "calibrate")?;
+    let tracklets = tracklets_of(&dir, &dir.scenes()?, &Category::Pedestrian)?;
     // The scenes that hold a pedestrian (tracklets come scene by scene).
     let mut scenes: Vec<u32> = tracklets.iter().map(|t| t.scene).collect();
     scenes.dedup();

@@ -7,6 +7,7 @@ pub mod camera;
 pub mod data_dir;
 pub mod demo;
 pub mod eval;
+mod flag_value;
 pub mod kitti;
 pub mod lidar;
 pub mod link;

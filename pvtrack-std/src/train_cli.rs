@@ -76,10 +76,11 @@ pub struct TrainArgs {
 
 /// A probability in [0, 1].
 fn probability(text: &str) -> Result<f32, String> {
-    match text.parse::<f32>() {
-        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
-        _ => Err(format!("{text:?} is not a probability in [0, 1]")),
-    }
+    crate::flag_value::f32_where(
+        text,
+        |p| (0.0..=1.0).contains(&p),
+        "a probability in [0, 1]",
+    )
 }
 
 /// The scenes of a tracking folder: its `label_02/SSSS.txt` files.

@@ -19,6 +19,7 @@ use pvtrack_tracker::metrics::Ope;
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackOutput, TrackState};
 
+use crate::flag_value::f32_where;
 use crate::model::ModelFile;
 
 use crate::kitti::{
@@ -73,26 +74,17 @@ pub fn ablated(switches: &[AblationSwitch]) -> PvTrackerConfig {
 
 /// A finite number ≥ 0 (a radius, a contrast).
 fn non_negative(text: &str) -> Result<f32, String> {
-    match text.parse::<f32>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(format!("{text:?} is not a finite number ≥ 0")),
-    }
+    f32_where(text, |v| v.is_finite() && v >= 0.0, "a finite number ≥ 0")
 }
 
 /// A finite offset within ±0.5 m (a correction of centimetres, not a jump).
 fn small_offset(text: &str) -> Result<f32, String> {
-    match text.parse::<f32>() {
-        Ok(v) if v.abs() <= 0.5 => Ok(v),
-        _ => Err(format!("{text:?} is not an offset within ±0.5 m")),
-    }
+    f32_where(text, |v| v.abs() <= 0.5, "an offset within ±0.5 m")
 }
 
 /// A gain in (0, 1].
 fn gain(text: &str) -> Result<f32, String> {
-    match text.parse::<f32>() {
-        Ok(v) if v > 0.0 && v <= 1.0 => Ok(v),
-        _ => Err(format!("{text:?} is not a gain in (0, 1]")),
-    }
+    f32_where(text, |v| v > 0.0 && v <= 1.0, "a gain in (0, 1]")
 }
 
 /// Arguments of `pvtrack eval`.
@@ -347,25 +339,40 @@ pub fn score(run: &TrackletRun) -> (Ope, usize) {
     (ope, lost)
 }
 
+/// The tracking folder `data`; an object-detection folder is refused, naming `command`.
+pub fn open_tracking(
+    data: &std::path::Path,
+    command: &str,
+) -> Result<TrackingDir, Box<dyn std::error::Error>> {
+    match KittiDir::open(data)? {
+        KittiDir::Tracking(d) => Ok(d),
+        KittiDir::Object(_) => Err(format!(
+            "{}: {command} needs a tracking folder (label_02/, velodyne/SSSS/)",
+            data.display()
+        )
+        .into()),
+    }
+}
+
+/// The `category` tracklets of `scenes` in `dir`, scene by scene.
+pub fn tracklets_of(
+    dir: &TrackingDir,
+    scenes: &[u32],
+    category: &Category,
+) -> Result<Vec<Tracklet>, KittiError> {
+    Ok(read_tracklets(dir, scenes)?
+        .into_iter()
+        .filter(|t| t.category == *category)
+        .collect())
+}
+
 /// Runs the whole evaluation `args` asks for.
 pub fn evaluate(
     args: &EvalArgs,
 ) -> Result<(Vec<TrackletRun>, EvalReport), Box<dyn std::error::Error>> {
-    let dir = match KittiDir::open(&args.data)? {
-        KittiDir::Tracking(d) => d,
-        KittiDir::Object(_) => {
-            return Err(format!(
-                "{}: eval needs a tracking folder (label_02/, velodyne/SSSS/)",
-                args.data.display()
-            )
-            .into())
-        }
-    };
+    let dir = open_tracking(&args.data, "eval")?;
     let category = Category::from_name(&args.category);
-    let mut tracklets: Vec<Tracklet> = read_tracklets(&dir, &args.scenes.0)?
-        .into_iter()
-        .filter(|t| t.category == category)
-        .collect();
+    let mut tracklets = tracklets_of(&dir, &args.scenes.0, &category)?;
     if let Some(n) = args.limit {
         tracklets.truncate(n);
     }
