@@ -30,7 +30,7 @@ pub struct CalibrateArgs {
     #[arg(long, required = true)]
     pub data: Vec<PathBuf>,
     /// The model to calibrate.
-    #[arg(long, default_value = "models/pvtrack.pvw")]
+    #[arg(long, default_value = crate::model::SHIPPED_MODEL)]
     pub model: PathBuf,
     /// Measure-and-step rounds (the first assumes the loop answers one for one; the later
     /// ones take the slope the measurements show).

@@ -10,10 +10,8 @@ use pvtrack_sim::robot::TARGET_ID;
 use crate::eval::render::render_frame;
 use crate::eval::{evaluate, plot, EvalArgs};
 use crate::kitti::{write_image, TrackingDir};
+use crate::model::SHIPPED_MODEL;
 use crate::sim_cli::{sim_robot, SimRobotArgs};
-
-/// The model the repository ships.
-pub const SHIPPED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw");
 
 /// Arguments of `pvtrack demo`.
 #[derive(Clone, Debug, clap::Args)]

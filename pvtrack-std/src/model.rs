@@ -8,6 +8,10 @@ use pvtrack_tracker::network::{
     container_len, largest_tensor, rewrite_container, ModelConfig, Network, NetworkError,
 };
 
+/// The model the repository ships (`models/pvtrack.pvw` of the source tree this binary was
+/// built from): the default of every command that reads a model.
+pub const SHIPPED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw");
+
 /// A model file's bytes, 4-byte aligned in memory.
 pub struct ModelFile {
     path: PathBuf,

@@ -18,7 +18,7 @@ use crate::model::{ModelError, ModelFile};
 #[derive(Args, Debug, Clone)]
 pub struct QuantizeArgs {
     /// The f32 (or already int8) model to read.
-    #[arg(long, default_value = "models/pvtrack.pvw")]
+    #[arg(long, default_value = crate::model::SHIPPED_MODEL)]
     pub model: PathBuf,
     /// Where the int8 model goes.
     #[arg(long)]

@@ -72,6 +72,11 @@ pub struct TrainArgs {
     /// the camera image and its calibration); 0 (the shipped model's recipe) draws nothing.
     #[arg(long, default_value_t = 0.0, value_parser = probability)]
     pub mirror: f32,
+    /// Probability that a training sample gets a second person pasted 0.55–1.2 m beside the
+    /// target (another tracklet's, seen with about as many points); 0 (the shipped model's
+    /// recipe) draws nothing.
+    #[arg(long, default_value_t = 0.0, value_parser = probability)]
+    pub distractor: f32,
 }
 
 /// A probability in [0, 1].
@@ -252,6 +257,7 @@ pub fn run_train(args: &TrainArgs) -> Result<(), Box<dyn std::error::Error>> {
             .unwrap_or_else(|| args.out.with_extension("ckpt")),
         resume: args.resume,
         mirror: args.mirror,
+        distractor: args.distractor,
     };
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(

@@ -57,11 +57,9 @@ fn demo_without_a_model_says_which_file_is_missing() {
     assert!(err.contains("/nonexistent/model.pvw"), "{err}");
 }
 
-#[test]
-fn train_exports_a_model_that_eval_loads() {
-    let tmp = tempfile::tempdir().unwrap();
-    let scene = tmp.path().join("scene");
-    let scene = scene.to_str().unwrap();
+/// A short simulated open-field scene in `dir/scene` (seed 3); answers its path.
+fn open_field(dir: &Path, frames: &str) -> String {
+    let scene = dir.join("scene").to_str().unwrap().to_owned();
     pvtrack(&[
         "sim",
         "robot",
@@ -70,10 +68,18 @@ fn train_exports_a_model_that_eval_loads() {
         "--seed",
         "3",
         "--frames",
-        "6",
+        frames,
         "--out",
-        scene,
+        &scene,
     ]);
+    scene
+}
+
+#[test]
+fn train_exports_a_model_that_eval_loads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = open_field(tmp.path(), "6");
+    let scene = scene.as_str();
     let model = tmp.path().join("m.pvw");
     let model = model.to_str().unwrap();
     let log = pvtrack(&[
@@ -107,4 +113,23 @@ fn train_exports_a_model_that_eval_loads() {
     ]))
     .unwrap();
     assert!(report["success"].as_f64().unwrap() >= 0.0);
+}
+
+#[test]
+fn eval_runs_the_shipped_model_unless_told_otherwise() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = open_field(tmp.path(), "8");
+    let scene = scene.as_str();
+    let report = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["eval", "--data", scene, "--scenes", "0", "--json"];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&pvtrack(&args)).unwrap()
+    };
+    let default = report(&[]);
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw");
+    let named = report(&["--tracker", "pvtrack", "--model", shipped]);
+    let baseline = report(&["--tracker", "baseline"]);
+    assert_eq!(default["tracker"], "pvtrack");
+    assert_eq!(default["success_curve"], named["success_curve"]);
+    assert_eq!(baseline["tracker"], "baseline");
 }

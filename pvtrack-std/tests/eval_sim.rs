@@ -166,8 +166,9 @@ fn pvtrack_runs_every_frame_from_a_model_file_and_refuses_a_corrupt_one() {
     a.model = Some(bad);
     let err = evaluate(&a).unwrap_err().to_string();
     assert!(err.contains("corrupt.pvw"), "{err}");
+    // Without --model, the shipped model runs.
     a.model = None;
-    assert!(evaluate(&a).unwrap_err().to_string().contains("--model"));
+    assert_eq!(evaluate(&a).unwrap().1.frames, 62);
 }
 
 #[test]

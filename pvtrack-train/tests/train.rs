@@ -69,6 +69,7 @@ fn config(dir: &std::path::Path, epochs: usize, batch: usize, lr: f64) -> TrainC
         checkpoint: dir.join("model.ckpt"),
         resume: false,
         mirror: 0.0,
+        distractor: 0.0,
     }
 }
 
@@ -83,7 +84,7 @@ fn the_truth_is_at_the_region_centre_when_the_box_is_not_perturbed() {
     with_sample_maker(|maker| {
         for seed in 0..4 {
             let mut rng = SplitMix64::new(seed);
-            let s = maker.make(&t, 1, &mut rng, &still).unwrap().unwrap();
+            let s = maker.make(&t, 1, &[], &mut rng, &still).unwrap().unwrap();
             for v in s.target.center {
                 assert!(v.abs() < 1e-4, "{:?}", s.target.center);
             }
@@ -92,7 +93,7 @@ fn the_truth_is_at_the_region_centre_when_the_box_is_not_perturbed() {
         }
         // Frame 0 has no previous frame to make a template from.
         assert!(maker
-            .make(&t, 0, &mut SplitMix64::new(0), &still)
+            .make(&t, 0, &[], &mut SplitMix64::new(0), &still)
             .unwrap()
             .is_none());
     })
@@ -117,7 +118,7 @@ fn a_mirrored_sample_still_has_its_truth_where_the_region_says() {
     with_sample_maker(|maker| {
         let mut sample = |augment: &Augment| {
             let s = maker
-                .make(&t, 2, &mut SplitMix64::new(1), augment)
+                .make(&t, 2, &[], &mut SplitMix64::new(1), augment)
                 .unwrap()
                 .unwrap();
             let points: Vec<Vec<f32>> = s.search.points.to_vec2().unwrap();
@@ -150,7 +151,7 @@ fn a_perturbed_box_puts_the_truth_off_centre_by_the_perturbation() {
         for seed in 0..20 {
             let mut rng = SplitMix64::new(seed);
             let s = maker
-                .make(&t, 2, &mut rng, &Augment::VALIDATE)
+                .make(&t, 2, &[], &mut rng, &Augment::VALIDATE)
                 .unwrap()
                 .unwrap();
             let c = s.target.center;
@@ -171,7 +172,7 @@ fn the_loss_is_finite_and_every_part_non_negative() {
         for seed in 0..3 {
             let mut rng = SplitMix64::new(seed);
             let s = maker
-                .make(&t, 1, &mut rng, &Augment::TRAIN)
+                .make(&t, 1, &[], &mut rng, &Augment::TRAIN)
                 .unwrap()
                 .unwrap();
             let out = net

@@ -20,7 +20,7 @@ use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackOutput, TrackState};
 
 use crate::flag_value::f32_where;
-use crate::model::ModelFile;
+use crate::model::{ModelFile, SHIPPED_MODEL};
 
 use crate::kitti::{
     read_tracklets, Category, KittiDir, KittiError, Rectification, SceneList, TrackingDir, Tracklet,
@@ -35,7 +35,7 @@ pub const FRAME_PERIOD_US: u64 = 100_000;
 /// Which tracker to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum TrackerKind {
-    /// The PVTrack network (needs `--model`).
+    /// The PVTrack network (`--model`, by default the shipped one).
     Pvtrack,
     /// The classical baseline: clustering + nearest association + Kalman filter.
     Baseline,
@@ -100,9 +100,10 @@ pub struct EvalArgs {
     #[arg(long, default_value = "Pedestrian")]
     pub category: String,
     /// Tracker to evaluate.
-    #[arg(long, value_enum, default_value = "baseline")]
+    #[arg(long, value_enum, default_value = "pvtrack")]
     pub tracker: TrackerKind,
-    /// The weights container for `--tracker pvtrack`.
+    /// The weights container for `--tracker pvtrack` (default: the shipped model,
+    /// [`SHIPPED_MODEL`]).
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Scale every weight of the model by `1 + PERTURB · u`, u uniform in ±1 (seeded by
@@ -255,7 +256,7 @@ fn run_tracklet_with(
                 config.ablation.image,
             )?)
         }
-        (TrackerKind::Pvtrack, None) => Err("--tracker pvtrack needs --model FILE".into()),
+        (TrackerKind::Pvtrack, None) => Err("the PVTrack tracker needs a model".into()),
     }
 }
 
@@ -394,9 +395,10 @@ fn load_model(args: &EvalArgs) -> Result<Option<ModelFile>, Box<dyn std::error::
     if args.perturb.is_some() && args.tracker != TrackerKind::Pvtrack {
         return Err("--perturb scales a model's weights: it needs --tracker pvtrack".into());
     }
-    Ok(match (&args.model, args.tracker) {
-        (Some(path), TrackerKind::Pvtrack) => {
-            let m = ModelFile::read(path)?;
+    Ok(match args.tracker {
+        TrackerKind::Pvtrack => {
+            let shipped = PathBuf::from(SHIPPED_MODEL);
+            let m = ModelFile::read(args.model.as_ref().unwrap_or(&shipped))?;
             m.network()?; // fail once, up front, on a bad file
             match args.perturb {
                 Some(relative) => Some(
@@ -406,8 +408,7 @@ fn load_model(args: &EvalArgs) -> Result<Option<ModelFile>, Box<dyn std::error::
                 None => Some(m),
             }
         }
-        (None, TrackerKind::Pvtrack) => return Err("--tracker pvtrack needs --model FILE".into()),
-        _ => None,
+        TrackerKind::Baseline => None,
     })
 }
 

@@ -4,6 +4,7 @@
 
 mod adam;
 pub mod data;
+pub mod distractor;
 pub mod flip;
 pub mod loss;
 pub mod sample;

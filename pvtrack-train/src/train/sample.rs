@@ -8,7 +8,8 @@
 //! - augmentation: a small tilt of the scan about the target (platform shake), point dropout,
 //!   colour jitter of the camera crops, and whole inputs or stages dropped so the runtime
 //!   ablation switches meet inputs the model has seen; optionally the whole sample mirrored
-//!   left-right (`Augment::mirror`, [`super::flip`]).
+//!   left-right (`Augment::mirror`, [`super::flip`]); optionally a second person pasted beside
+//!   the target (`Augment::distractor`, [`super::distractor`]).
 
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 use pvtrack_nn::Weights;
@@ -19,6 +20,7 @@ use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, SingleTracker};
 
 use super::data::{TrackFrame, Tracklet};
+use super::distractor;
 use super::flip::mirrored_frame;
 use super::TrainError;
 use crate::network::{BranchKind, BranchTensors};
@@ -75,6 +77,10 @@ pub struct Augment {
     /// Probability that a sample's frames are mirrored left-right ([`super::flip`]). At 0 no
     /// draw is made, so the samples are those of a run without the option.
     pub mirror: f32,
+    /// Probability that a second person is pasted 0.55–1.2 m beside the target in the search
+    /// scan: another tracklet's, from a frame where the LiDAR saw it with about as many points
+    /// ([`super::distractor`]). At 0 no draw is made.
+    pub distractor: f32,
 }
 
 impl Augment {
@@ -89,6 +95,7 @@ impl Augment {
         no_points: 0.1,
         no_spvt: 0.1,
         mirror: 0.0,
+        distractor: 0.0,
     };
 
     /// Validation: the same perturbation of the search box, nothing else.
@@ -102,6 +109,7 @@ impl Augment {
         no_points: 0.0,
         no_spvt: 0.0,
         mirror: 0.0,
+        distractor: 0.0,
     };
 }
 
@@ -134,16 +142,21 @@ fn perturbed(b: &Box3, rng: &mut SplitMix64, xy: f32, yaw: f32) -> Box3 {
     }
 }
 
-/// The frame's points after dropout and a tilt about the target's centre.
-fn augmented_points(f: &TrackFrame, rng: &mut SplitMix64, a: &Augment) -> Vec<Point> {
+/// The frame's points and `extra`, after dropout and a tilt about the target's centre.
+fn augmented_points(
+    f: &TrackFrame,
+    extra: &[Point],
+    rng: &mut SplitMix64,
+    a: &Augment,
+) -> Vec<Point> {
     let keep = 1.0 - unit(rng) * a.dropout;
     let (roll, pitch) = (rng.uniform(a.tilt), rng.uniform(a.tilt));
     let c = f.truth.center;
     let about = Isometry::translation(c[0], c[1], c[2])
         * Isometry::rotation(nalgebra::Vector3::new(roll, pitch, 0.0))
         * Isometry::translation(-c[0], -c[1], -c[2]);
-    let mut out = Vec::with_capacity(f.points.len());
-    for p in &f.points {
+    let mut out = Vec::with_capacity(f.points.len() + extra.len());
+    for p in f.points.iter().chain(extra) {
         if keep < 1.0 && unit(rng) >= keep {
             continue;
         }
@@ -199,11 +212,13 @@ pub fn with_sample_maker<R>(
 
 impl SampleMaker<'_, '_> {
     /// The sample for frame `t ≥ 1` of `tracklet`; `None` when the tracker refuses its first
-    /// box or there is no such frame.
+    /// box or there is no such frame. `donors` are the tracklets a pasted neighbour may come
+    /// from (`Augment::distractor`).
     pub fn make(
         &mut self,
         tracklet: &Tracklet,
         t: usize,
+        donors: &[Tracklet],
         rng: &mut SplitMix64,
         augment: &Augment,
     ) -> Result<Option<Sample>, TrainError> {
@@ -244,7 +259,12 @@ impl SampleMaker<'_, '_> {
             };
             perturbed(&carried, rng, xy / 3.0, yaw / 3.0)
         };
-        let points = augmented_points(current, rng, augment);
+        let neighbour = if augment.distractor > 0.0 && chance(rng, augment.distractor) {
+            distractor::neighbour(donors, tracklet, current, rng)
+        } else {
+            Vec::new()
+        };
+        let points = augmented_points(current, &neighbour, rng, augment);
         let frame = frame_of(current, &points);
         let prepared = self
             .tracker

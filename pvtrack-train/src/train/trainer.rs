@@ -43,6 +43,8 @@ pub struct TrainConfig {
     pub resume: bool,
     /// Probability that a training sample is mirrored left-right (`Augment::mirror`).
     pub mirror: f32,
+    /// Probability that a training sample gets a pasted neighbour (`Augment::distractor`).
+    pub distractor: f32,
 }
 
 /// What a checkpoint holds.
@@ -123,7 +125,7 @@ fn run_chunk(
     let mut count = 0;
     for &(k, f, seed) in chunk {
         let mut rng = SplitMix64::new(seed);
-        let Some(sample) = maker.make(&tracklets[k], f, &mut rng, augment)? else {
+        let Some(sample) = maker.make(&tracklets[k], f, tracklets, &mut rng, augment)? else {
             continue;
         };
         let out = net.forward_prepared(&sample.search, &sample.template, sample.stages)?;
@@ -283,6 +285,7 @@ pub fn train(
     let validation_set = validation_items(validation, config.validation_samples, config.seed);
     let augment = Augment {
         mirror: config.mirror,
+        distractor: config.distractor,
         ..Augment::TRAIN
     };
     let mut reports = Vec::new();
