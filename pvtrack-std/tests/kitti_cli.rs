@@ -158,6 +158,8 @@ fn eval_refuses_tracking_settings_out_of_range_by_name() {
         ("--range-offset", "0.6"),
         ("--range-offset", "-inf"),
         ("--range-offset", "NaN"),
+        ("--occlusion-radius", "-0.3"),
+        ("--occlusion-radius", "NaN"),
     ] {
         let setting = format!("{flag}={bad}");
         let out = pvtrack(&["eval", "--data", "/nonexistent", &setting]);
@@ -168,9 +170,15 @@ fn eval_refuses_tracking_settings_out_of_range_by_name() {
 }
 
 #[test]
-fn train_refuses_a_mirror_probability_out_of_range() {
-    for bad in ["1.5", "-0.1", "NaN"] {
-        let setting = format!("--mirror={bad}");
+fn train_refuses_a_probability_out_of_range() {
+    for (flag, bad) in [
+        ("--mirror", "1.5"),
+        ("--mirror", "-0.1"),
+        ("--mirror", "NaN"),
+        ("--distractor", "2"),
+        ("--distractor", "NaN"),
+    ] {
+        let setting = format!("{flag}={bad}");
         let out = pvtrack(&[
             "train",
             "--data",
@@ -181,6 +189,6 @@ fn train_refuses_a_mirror_probability_out_of_range() {
         ]);
         assert!(!out.status.success(), "{setting}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("--mirror"), "{setting}: {err}");
+        assert!(err.contains(flag), "{setting}: {err}");
     }
 }

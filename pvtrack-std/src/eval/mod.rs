@@ -146,6 +146,11 @@ pub struct EvalArgs {
     /// (`PvTrackerConfig::range_offset`, metres; 0: not moved), for `--tracker pvtrack`.
     #[arg(long, value_parser = small_offset, allow_negative_numbers = true)]
     pub range_offset: Option<f32>,
+    /// Override the distance from where the pace puts a hidden person beyond which the
+    /// network's answer is refused (`PvTrackerConfig::occlusion_radius`, metres; 0: never),
+    /// for `--tracker pvtrack`.
+    #[arg(long, value_parser = non_negative)]
+    pub occlusion_radius: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -186,6 +191,7 @@ impl EvalArgs {
             centre_gain: None,
             min_image_contrast: None,
             range_offset: None,
+            occlusion_radius: None,
             json: false,
             plot: false,
             out: PathBuf::from("out/eval"),
@@ -246,6 +252,9 @@ fn run_tracklet_with(
             }
             if let Some(offset) = args.range_offset {
                 config.range_offset = offset;
+            }
+            if let Some(radius) = args.occlusion_radius {
+                config.occlusion_radius = radius;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             Ok(run_tracklet(
@@ -394,6 +403,9 @@ pub fn evaluate(
 fn load_model(args: &EvalArgs) -> Result<Option<ModelFile>, Box<dyn std::error::Error>> {
     if args.perturb.is_some() && args.tracker != TrackerKind::Pvtrack {
         return Err("--perturb scales a model's weights: it needs --tracker pvtrack".into());
+    }
+    if args.model.is_some() && args.tracker != TrackerKind::Pvtrack {
+        return Err("--model names PVTrack's weights: the baseline has none".into());
     }
     Ok(match args.tracker {
         TrackerKind::Pvtrack => {

@@ -16,6 +16,7 @@ use crate::network::{BranchInput, Network, NetworkArena, NO_CELL};
 use crate::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState};
 
 mod blend;
+pub mod occlusion;
 mod priors;
 mod stages;
 
@@ -109,6 +110,14 @@ pub struct PvTrackerConfig {
     /// 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 → 62.4 / 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 /
     /// 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 / 70.6.
     pub range_offset: f32,
+    /// While the person is hidden where their pace puts them (few returns there,
+    /// [`occlusion::thinned`], and returns in front of it along the same lines of sight,
+    /// [`occlusion::covered`]), a winner
+    /// farther than this from there (metres, horizontally) is refused: the box is carried at
+    /// the person's pace (state Compensating) and the template kept, for at most
+    /// [`occlusion::MAX_HELD_SCANS`] scans. 0 or NaN: never refused. Part of the anti-shake
+    /// compensation, so `no-anti-shake` switches it off too.
+    pub occlusion_radius: f32,
 }
 
 impl PvTrackerConfig {
@@ -123,6 +132,7 @@ impl PvTrackerConfig {
         centre_gain: 0.8,
         min_image_contrast: 16.0,
         range_offset: 0.027,
+        occlusion_radius: 0.3,
     };
 }
 
@@ -245,6 +255,14 @@ pub struct PvTracker<'w, 'a> {
     first_calib: Option<Calib>,
     first_valid: bool,
     latest_valid: bool,
+    /// How many returns the found person has had lately (region-crop units; 0 before the
+    /// first found scan), for [`occlusion::thinned`].
+    usual_support: f32,
+    /// Scans in a row carried through a hole ([`occlusion::MAX_HELD_SCANS`]).
+    held: u32,
+    /// Scans found in a row (a carried scan neither counts nor breaks the row), see
+    /// [`occlusion::MIN_FOUND_IN_ROW`].
+    found_in_row: u32,
 }
 
 impl<'w, 'a> PvTracker<'w, 'a> {
@@ -263,6 +281,9 @@ impl<'w, 'a> PvTracker<'w, 'a> {
             first_calib: None,
             first_valid: false,
             latest_valid: false,
+            usual_support: 0.0,
+            held: 0,
+            found_in_row: 0,
         }
     }
 
@@ -325,6 +346,9 @@ impl SingleTracker for PvTracker<'_, '_> {
     fn init(&mut self, frame: &Frame<'_>, target: Box3) -> Result<(), TrackError> {
         target.validate().map_err(|_| TrackError::InvalidBox)?;
         self.anti_shake.reset();
+        self.usual_support = 0.0;
+        self.held = 0;
+        self.found_in_row = 0;
         self.first = target;
         self.first_calib = frame.calib.copied();
         self.first_valid = self.template_crop(frame.points, &target, false);

@@ -8,6 +8,9 @@
 
 use pvtrack_geometry::{wrap_angle, Box3, Isometry, Point};
 
+use super::occlusion::{
+    covered, occluders, support, thinned, usual_support, MAX_HELD_SCANS, MIN_FOUND_IN_ROW,
+};
 use super::{
     blend_nearby, crop_region, ground_under, person_sized, person_tall, PvTracker, Tracked,
 };
@@ -261,6 +264,16 @@ impl PvTracker<'_, '_> {
             Some(_) => true,
             None => false,
         };
+        // A person hidden behind someone: the winner is elsewhere, carry the box instead.
+        let held = match best {
+            Some(b) if accepted && ablation.anti_shake => {
+                self.hidden_elsewhere(frame, crop, &t, dt, &local_to_sensor, &b)
+            }
+            _ => None,
+        };
+        if held.is_none() {
+            self.held = 0;
+        }
 
         let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&local_to_sensor.inverse());
         let found = best.filter(|_| accepted).and_then(|p| {
@@ -278,8 +291,20 @@ impl PvTracker<'_, '_> {
             };
             moved.validate().is_ok().then_some(moved)
         });
-        let output = match found {
-            Some(mut moved) => {
+        let output = match (held, found) {
+            (Some(carried), _) => {
+                // Seen where the pace puts them, so the pace carries on undamped; the template
+                // keeps the person as last seen.
+                self.held += 1;
+                self.anti_shake.record_found(carried.center_vec(), response);
+                t.bbox = carried;
+                TrackOutput {
+                    bbox: t.bbox,
+                    confidence: response.clamp(0.0, 1.0),
+                    state: TrackState::Compensating,
+                }
+            }
+            (None, Some(mut moved)) => {
                 // Part of the way from where the recent pace puts the person to the network's
                 // centre, while the track is unbroken (after a miss the pace is a guess).
                 let gain = self.config.centre_gain;
@@ -294,6 +319,13 @@ impl PvTracker<'_, '_> {
                     }
                 }
                 self.anti_shake.record_found(moved.center_vec(), response);
+                self.found_in_row = self.found_in_row.saturating_add(1);
+                let here = Box3 {
+                    center: in_region(moved.center, &local_to_sensor),
+                    yaw: 0.0,
+                    ..moved
+                };
+                self.usual_support = usual_support(self.usual_support, support(crop, &here));
                 // A walking person faces where they walk: turn the heading part of the way.
                 let step = self.anti_shake.step(f32::INFINITY);
                 if self.config.walk_gain > 0.0 && step.norm() > MIN_WALKING_SPEED * dt {
@@ -309,8 +341,9 @@ impl PvTracker<'_, '_> {
                     state: TrackState::Tracking,
                 }
             }
-            None => {
+            (None, None) => {
                 self.anti_shake.record_missing(response);
+                self.found_in_row = 0;
                 let state = if self.anti_shake.is_lost() {
                     TrackState::Lost
                 } else {
@@ -326,6 +359,57 @@ impl PvTracker<'_, '_> {
         self.state = Some(t);
         output
     }
+}
+
+impl PvTracker<'_, '_> {
+    /// Where the pace puts the person (scan frame) when they are hidden there and `winner`
+    /// (region frame) is elsewhere (see `PvTrackerConfig::occlusion_radius`); `None` when the
+    /// winner stands.
+    fn hidden_elsewhere(
+        &self,
+        frame: &Frame<'_>,
+        crop: &[Point],
+        t: &Tracked,
+        dt: f32,
+        local_to_sensor: &Isometry,
+        winner: &Proposal,
+    ) -> Option<Box3> {
+        let radius = self.config.occlusion_radius;
+        // NaN or a non-positive radius refuses nothing.
+        let off = radius.is_nan() || radius <= 0.0;
+        if off || self.found_in_row < MIN_FOUND_IN_ROW || self.held >= MAX_HELD_SCANS {
+            return None;
+        }
+        let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
+        let [x, y, z] = t.bbox.center;
+        let paced = Box3 {
+            center: [x + step.x, y + step.y, z],
+            ..t.bbox
+        };
+        let local = in_region(paced.center, local_to_sensor);
+        let (dx, dy) = (winner.center[0] - local[0], winner.center[1] - local[1]);
+        if dx * dx + dy * dy <= radius * radius {
+            return None;
+        }
+        let returns = support(
+            crop,
+            &Box3 {
+                center: local,
+                yaw: 0.0,
+                ..paced
+            },
+        );
+        // The pass over the whole scan only when the person's returns are gone.
+        let hidden = thinned(returns, self.usual_support)
+            && covered(occluders(frame.points, &paced), self.usual_support);
+        hidden.then_some(paced)
+    }
+}
+
+/// A scan-frame point in the region's frame.
+fn in_region(c: [f32; 3], local_to_sensor: &Isometry) -> [f32; 3] {
+    let p = Point::new(c[0], c[1], c[2], 0.0).transformed(&local_to_sensor.inverse());
+    [p.x, p.y, p.z]
 }
 
 /// `centre`'s horizontal position moved `offset` metres away from `sensor` (same frame); as it

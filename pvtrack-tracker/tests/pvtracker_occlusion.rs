@@ -1,0 +1,210 @@
+//! The occlusion hold (`PvTrackerConfig::occlusion_radius`), driven by hand-made proposals
+//! through `PvTracker::conclude`: a person walking toward the LiDAR with a neighbour beside
+//! them is hidden for a few scans by something between them and the LiDAR, while the only
+//! proposal is on the neighbour. The box is carried at the person's pace instead, and only
+//! when the person's returns are gone *and* something stands in front of them.
+
+#[path = "network_support.rs"]
+mod network_support;
+
+use network_support::seeded_weights;
+use pvtrack_geometry::{Box3, Point};
+use pvtrack_nn::Weights;
+use pvtrack_tracker::config::PROPOSALS;
+use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
+use pvtrack_tracker::pvtrack::occlusion::{MAX_HELD_SCANS, MIN_FOUND_IN_ROW};
+use pvtrack_tracker::pvtrack::{Ablation, PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::{Frame, Odometry, SingleTracker, TrackOutput, TrackState};
+
+/// Metres the person walks toward the LiDAR each scan.
+const PACE: f32 = 0.1;
+/// Where the neighbour walks beside the person (y), metres.
+const NEIGHBOUR: [f32; 3] = [0.5, 0.65, 0.8];
+
+/// Columns of 40 points from the ground (−1.7) to 0 at `x`, one per `ys`.
+fn columns(points: &mut Vec<Point>, x: f32, ys: &[f32]) {
+    for &y in ys {
+        for i in 0..40 {
+            let z = -1.7 + 1.7 * i as f32 / 39.0;
+            points.push(Point::new(x + 0.1 * (i % 3) as f32, y, z, 0.4));
+        }
+    }
+}
+
+/// Scan `t`: the pair at x = 6 − PACE·t, the person left out when `hidden`, and a post 0.3 m
+/// wide at x = 3 (between the LiDAR and them) when `occluder`.
+fn scan(t: usize, hidden: bool, occluder: bool) -> Vec<Point> {
+    let x = 6.0 - PACE * t as f32;
+    let mut points = Vec::new();
+    if !hidden {
+        columns(&mut points, x, &[-0.35, 0.0, 0.35]);
+    }
+    columns(&mut points, x, &NEIGHBOUR);
+    if occluder {
+        columns(&mut points, 3.0, &[-0.15, -0.075, 0.0, 0.075, 0.15]);
+    }
+    points.extend(network_support::flat_ground());
+    points
+}
+
+/// The proposal on the person (region frame: centred on the last box, one step behind them).
+fn on_person() -> Proposal {
+    Proposal {
+        center: [-PACE, 0.0, 0.0],
+        yaw: 0.0,
+        score: 0.95,
+    }
+}
+
+/// The proposal on the neighbour beside them.
+fn on_neighbour() -> Proposal {
+    Proposal {
+        center: [-PACE, 0.65, 0.0],
+        yaw: 0.0,
+        score: 0.9,
+    }
+}
+
+/// The network's centre as it is (no smoothing, no range offset), the heading kept (so the
+/// region's frame stays the LiDAR's), the hold at 0.3 m.
+const RAW: PvTrackerConfig = PvTrackerConfig {
+    centre_gain: 1.0,
+    walk_gain: 0.0,
+    range_offset: 0.0,
+    occlusion_radius: 0.3,
+    ..PvTrackerConfig::DEFAULT
+};
+
+/// Starts on the person at x = 6 and concludes scans 1, 2, … with the given points and
+/// proposals; the outputs.
+fn run(config: PvTrackerConfig, scans: &[(Vec<Point>, Vec<Proposal>)]) -> Vec<TrackOutput> {
+    let (buf, len) = seeded_weights(5);
+    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
+    let mut storage = Box::new(PvStorage::new());
+    let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
+    let first_points = scan(0, false, false);
+    fn frame(points: &[Point], t: usize) -> Frame<'_> {
+        Frame {
+            points,
+            image: None,
+            calib: None,
+            timestamp_us: t as u64 * 100_000,
+        }
+    }
+    let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
+    tracker.init(&frame(&first_points, 0), first).unwrap();
+    let mut outputs = Vec::new();
+    for (t, (points, given)) in scans.iter().enumerate() {
+        let now = frame(points, t + 1);
+        let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
+        let mut all = [Proposal::EMPTY; PROPOSALS];
+        all[..given.len()].copy_from_slice(given);
+        outputs.push(tracker.conclude(&now, &prepared, &all));
+    }
+    outputs
+}
+
+/// `seen` scans in sight, then `hidden` scans with the person hidden (behind the post when
+/// `occluder`) and only the neighbour proposed, then one in sight again.
+fn story(seen: usize, hidden: usize, occluder: bool) -> Vec<(Vec<Point>, Vec<Proposal>)> {
+    (1..=seen + hidden + 1)
+        .map(|t| {
+            let gone = t > seen && t <= seen + hidden;
+            let proposals = if gone {
+                vec![on_neighbour()]
+            } else {
+                vec![on_person(), on_neighbour()]
+            };
+            (scan(t, gone, gone && occluder), proposals)
+        })
+        .collect()
+}
+
+fn x_at(t: usize) -> f32 {
+    6.0 - PACE * t as f32
+}
+
+#[test]
+fn a_person_hidden_behind_someone_is_carried_at_their_pace_not_moved_to_the_neighbour() {
+    let seen = MIN_FOUND_IN_ROW as usize + 1;
+    let out = run(RAW, &story(seen, 4, true));
+    for (k, o) in out[..seen].iter().enumerate() {
+        assert_eq!(o.state, TrackState::Tracking, "{k}: {o:?}");
+    }
+    for (k, o) in out.iter().enumerate().skip(seen).take(4) {
+        assert_eq!(o.state, TrackState::Compensating, "{k}: {o:?}");
+        // Scan k + 1 is where the person walked to: the pace carried the box there.
+        assert!((o.bbox.center[0] - x_at(k + 1)).abs() < 1e-3, "{k}: {o:?}");
+        assert!(o.bbox.center[1].abs() < 1e-3, "{k}: {o:?}");
+    }
+    // In sight again, the person's proposal is the answer.
+    let last = out.last().unwrap();
+    assert_eq!(last.state, TrackState::Tracking, "{last:?}");
+    assert!(
+        (last.bbox.center[0] - x_at(out.len())).abs() < 1e-3,
+        "{last:?}"
+    );
+    assert!(last.bbox.center[1].abs() < 1e-3, "{last:?}");
+}
+
+/// Whether the first hidden scan of `out` (after `seen`) went to the neighbour.
+fn went_to_neighbour(out: &[TrackOutput], seen: usize) -> bool {
+    let o = &out[seen];
+    o.state == TrackState::Tracking && (o.bbox.center[1] - 0.65).abs() < 1e-3
+}
+
+#[test]
+fn without_anything_in_front_a_person_gone_from_their_place_may_have_walked_off() {
+    let seen = MIN_FOUND_IN_ROW as usize + 1;
+    let out = run(RAW, &story(seen, 2, false));
+    assert!(went_to_neighbour(&out, seen), "{out:?}");
+}
+
+#[test]
+fn the_hold_waits_for_a_pace_and_can_be_switched_off() {
+    // Too few scans found in a row for the pace to say where the person is.
+    let early = MIN_FOUND_IN_ROW as usize - 1;
+    let out = run(RAW, &story(early, 2, true));
+    assert!(went_to_neighbour(&out, early), "{out:?}");
+    // Radius 0 or NaN, or no anti-shake: the neighbour's proposal stands.
+    let seen = MIN_FOUND_IN_ROW as usize + 1;
+    for config in [
+        PvTrackerConfig {
+            occlusion_radius: 0.0,
+            ..RAW
+        },
+        PvTrackerConfig {
+            occlusion_radius: f32::NAN,
+            ..RAW
+        },
+        PvTrackerConfig {
+            ablation: Ablation {
+                anti_shake: false,
+                ..Ablation::NONE
+            },
+            ..RAW
+        },
+    ] {
+        let out = run(config, &story(seen, 2, true));
+        assert!(went_to_neighbour(&out, seen), "{config:?}: {out:?}");
+    }
+    // A winner within the radius of where the pace puts the person stands: the hold is for
+    // answers elsewhere.
+    let near = PvTrackerConfig {
+        occlusion_radius: 0.7,
+        ..RAW
+    };
+    let out = run(near, &story(seen, 2, true));
+    assert!(went_to_neighbour(&out, seen), "{out:?}");
+}
+
+#[test]
+fn a_hold_ends_after_its_longest_run() {
+    let seen = MIN_FOUND_IN_ROW as usize + 1;
+    let held = MAX_HELD_SCANS as usize;
+    let out = run(RAW, &story(seen, held + 1, true));
+    for o in &out[seen..seen + held] {
+        assert_eq!(o.state, TrackState::Compensating, "{o:?}");
+    }
+    assert!(went_to_neighbour(&out, seen + held), "{out:?}");
+}
