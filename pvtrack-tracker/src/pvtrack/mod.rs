@@ -75,7 +75,11 @@ pub struct PvTrackerConfig {
     /// model: 0.4 m lifted KITTI-resim scene 17 from 52.5 to 56.7 Success and the 21 robot
     /// validation scenes (seeds 1–3 of each scenario) from 67.4 to 68.5 on average (single
     /// runs, before the fields below); with them, mean of six runs: 0 m 58.0 / 68.6, 0.4 m
-    /// 60.5 / 70.8.
+    /// 60.5 / 70.8. With the occlusion hold (range offset 0.027 m): 0 → 70.2 / 70.4, 0.2 →
+    /// 74.0 / 72.6, 0.25 → 64.9 / 72.4, 0.3 → 74.1 / 72.5, 0.35 → 74.2 / 72.0, 0.4 → 64.1 /
+    /// 72.1: KITTI-resim's track 7 comes out of its occlusion beside a neighbour either on the
+    /// person or on the neighbour (ten points), and a wide blend pulls the centre toward the
+    /// neighbour's proposals.
     pub blend_radius: f32,
     /// A proposal within this distance of where the person was (the region's centre, metres)
     /// passes the size priors by height alone ([`person_tall`], not [`person_sized`]): someone
@@ -102,21 +106,27 @@ pub struct PvTrackerConfig {
     pub min_image_contrast: f32,
     /// Metres the found centre moves away from the sensor, along the horizontal line from the
     /// LiDAR to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the
-    /// shipped model's centre sits short of the true one along that line: 3.2 cm over the 14
+    /// shipped model's centre sits short of the true one along that line: 3.4 cm over the 14
     /// robot training folders. `pvtrack calibrate` fits the offset that takes that lean to zero
-    /// there: 0.027 m (`models/calibrate.log`). The KITTI-resim training scenes are left out of
-    /// the fit: their car drives and no odometry says so, and the lag adds up to 11 cm of
-    /// lean the other way (with them: 0.013 m). Measured as for `footprint_exempt_radius`: 0 →
-    /// 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 → 62.4 / 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 /
-    /// 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 / 70.6.
+    /// there: 0.030 m with the loop's other defaults (`models/calibrate.log`; 0.027 m with the
+    /// blend radius 0.4 m of before). The KITTI-resim training scenes are left out of the fit:
+    /// their car drives and no odometry says so, and the lag adds up to 11 cm of lean the other
+    /// way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with the blend
+    /// radius 0.4 m and no occlusion hold: 0 → 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 → 62.4 /
+    /// 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 / 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 / 70.6;
+    /// with the defaults: 0.027 → 74.1 / 72.5, 0.030 → 72.4 / 72.3 (one of the six draws loses
+    /// KITTI-resim's track 7 at its occlusion).
     pub range_offset: f32,
     /// While the person is hidden where their pace puts them (few returns there,
     /// [`occlusion::thinned`], and returns in front of it along the same lines of sight,
-    /// [`occlusion::covered`]), a winner
-    /// farther than this from there (metres, horizontally) is refused: the box is carried at
-    /// the person's pace (state Compensating) and the template kept, for at most
-    /// [`occlusion::MAX_HELD_SCANS`] scans. 0 or NaN: never refused. Part of the anti-shake
-    /// compensation, so `no-anti-shake` switches it off too.
+    /// [`occlusion::covered`]), a winner farther than this from there (metres, horizontally)
+    /// is refused: the box is carried at the person's pace (state Compensating) and the
+    /// template kept, for at most [`occlusion::MAX_HELD_SCANS`] scans. 0 or NaN: never
+    /// refused. Part of the anti-shake compensation, so `no-anti-shake` switches it off too.
+    /// Measured as for `footprint_exempt_radius` (blend radius 0.4 m, range offset 0.027 m):
+    /// off 63.3 / 72.0, 0.1 → 64.1 / 72.0, 0.15 → 64.0 / 72.0, 0.3 → 64.1 / 72.1
+    /// (crowd-crossing 60.6 → 61.2, the other robot scenes unchanged); with the blend radius
+    /// 0.3 m: off 63.4 / 72.5, 0.3 → 74.1 / 72.5.
     pub occlusion_radius: f32,
 }
 
@@ -127,11 +137,11 @@ impl PvTrackerConfig {
         ablation: Ablation::NONE,
         yaw_gain: 0.0,
         walk_gain: 0.1,
-        blend_radius: 0.4,
+        blend_radius: 0.3,
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
         min_image_contrast: 16.0,
-        range_offset: 0.027,
+        range_offset: 0.030,
         occlusion_radius: 0.3,
     };
 }
