@@ -14,8 +14,7 @@ use pvtrack_tracker::network::{container_len, random_init, write_container};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker};
 
-use crate::model::ModelFile;
-use crate::model::SHIPPED_MODEL;
+use crate::model::{ModelFile, SHIPPED_MODEL};
 
 /// The scene's scenario.
 pub const SCENARIO: &str = "open-field";

@@ -26,7 +26,8 @@ use super::{LinkSetupError, LinkSpec};
 /// Arguments of `pvtrack link-test`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct LinkTestArgs {
-    /// `serial:/dev/ttyX[@BAUD]` (with a TX–RX loopback plug), `can:IFACE`, `canfd:IFACE`, or `pty`.
+    /// `serial:/dev/ttyX[@BAUD]` (with a TX–RX loopback plug), `can:IFACE`, `canfd:IFACE`, or
+    /// `pty`.
     #[arg(long)]
     pub link: LinkSpec,
     /// Target states to send.

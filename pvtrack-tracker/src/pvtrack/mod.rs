@@ -99,9 +99,9 @@ pub struct PvTrackerConfig {
     /// A camera crop whose luminance deviates by less than this (grey levels, 0–255; see
     /// [`image_contrast`](crate::network::view::image_contrast)) shows nothing and is not fed
     /// to the network: the template or search branch runs as without a camera (a dark night;
-    /// the network trained on 20 % of samples without one). Measured as for `footprint_exempt_radius` (robot mean; crowd /
-    /// night): 0 → 69.3 (53.8 / 71.0), 16 → 70.8 (58.9 / 76.2), 20 → 70.8 (58.4 / 76.2);
-    /// KITTI-resim 17 unchanged. Night's Success changes between 10 and 14, crowd-crossing's
+    /// the network trained on 20 % of samples without one). Measured as for
+    /// `footprint_exempt_radius` (robot mean; crowd / night): 0 → 69.3 (53.8 / 71.0), 16 →
+    /// 70.8 (58.9 / 76.2), 20 → 70.8 (58.4 / 76.2); KITTI-resim 17 unchanged. Night's Success changes between 10 and 14, crowd-crossing's
     /// from 6 on, the other scenes' not below 25.
     pub min_image_contrast: f32,
     /// Metres the found centre moves away from the sensor, along the horizontal line from the

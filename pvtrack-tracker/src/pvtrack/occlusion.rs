@@ -5,9 +5,9 @@
 //! in full view). A miss is the right answer then: the compensation carries the box at the
 //! person's pace and the template keeps the person.
 //!
-//! Hidden means both ([`thinned`] and [`covered`]): few returns where the pace puts the person (against how many the person
-//! has had lately), and returns *in front of* that place along the same lines of sight — an
-//! occluder, not a person who walked elsewhere.
+//! Hidden means both: few returns where the pace puts the person, against how many the person
+//! has had lately ([`thinned`]), and returns *in front of* that place along the same lines of
+//! sight ([`covered`]) — an occluder, not a person who walked elsewhere.
 
 use pvtrack_geometry::{Box3, Point};
 

@@ -264,10 +264,11 @@ impl PvTracker<'_, '_> {
             Some(_) => true,
             None => false,
         };
+        let to_local = local_to_sensor.inverse();
         // A person hidden behind someone: the winner is elsewhere, carry the box instead.
         let held = match best {
             Some(b) if accepted && ablation.anti_shake => {
-                self.hidden_elsewhere(frame, crop, &t, dt, &local_to_sensor, &b)
+                self.hidden_elsewhere(frame, crop, &t, dt, &to_local, &b)
             }
             _ => None,
         };
@@ -275,7 +276,7 @@ impl PvTracker<'_, '_> {
             self.held = 0;
         }
 
-        let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&local_to_sensor.inverse());
+        let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&to_local);
         let found = best.filter(|_| accepted).and_then(|p| {
             let z = match ground_under(crop, &p.center) {
                 Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
@@ -320,12 +321,8 @@ impl PvTracker<'_, '_> {
                 }
                 self.anti_shake.record_found(moved.center_vec(), response);
                 self.found_in_row = self.found_in_row.saturating_add(1);
-                let here = Box3 {
-                    center: in_region(moved.center, &local_to_sensor),
-                    yaw: 0.0,
-                    ..moved
-                };
-                self.usual_support = usual_support(self.usual_support, support(crop, &here));
+                let returns = support(crop, &in_region(&moved, &to_local));
+                self.usual_support = usual_support(self.usual_support, returns);
                 // A walking person faces where they walk: turn the heading part of the way.
                 let step = self.anti_shake.step(f32::INFINITY);
                 if self.config.walk_gain > 0.0 && step.norm() > MIN_WALKING_SPEED * dt {
@@ -371,7 +368,7 @@ impl PvTracker<'_, '_> {
         crop: &[Point],
         t: &Tracked,
         dt: f32,
-        local_to_sensor: &Isometry,
+        to_local: &Isometry,
         winner: &Proposal,
     ) -> Option<Box3> {
         let radius = self.config.occlusion_radius;
@@ -386,19 +383,15 @@ impl PvTracker<'_, '_> {
             center: [x + step.x, y + step.y, z],
             ..t.bbox
         };
-        let local = in_region(paced.center, local_to_sensor);
-        let (dx, dy) = (winner.center[0] - local[0], winner.center[1] - local[1]);
+        let local = in_region(&paced, to_local);
+        let (dx, dy) = (
+            winner.center[0] - local.center[0],
+            winner.center[1] - local.center[1],
+        );
         if dx * dx + dy * dy <= radius * radius {
             return None;
         }
-        let returns = support(
-            crop,
-            &Box3 {
-                center: local,
-                yaw: 0.0,
-                ..paced
-            },
-        );
+        let returns = support(crop, &local);
         // The pass over the whole scan only when the person's returns are gone.
         let hidden = thinned(returns, self.usual_support)
             && covered(occluders(frame.points, &paced), self.usual_support);
@@ -406,10 +399,15 @@ impl PvTracker<'_, '_> {
     }
 }
 
-/// A scan-frame point in the region's frame.
-fn in_region(c: [f32; 3], local_to_sensor: &Isometry) -> [f32; 3] {
-    let p = Point::new(c[0], c[1], c[2], 0.0).transformed(&local_to_sensor.inverse());
-    [p.x, p.y, p.z]
+/// The scan-frame box `b` in the region's frame (`to_local`), with the region's heading: where
+/// [`support`] counts the person's returns.
+fn in_region(b: &Box3, to_local: &Isometry) -> Box3 {
+    let c = Point::new(b.center[0], b.center[1], b.center[2], 0.0).transformed(to_local);
+    Box3 {
+        center: [c.x, c.y, c.z],
+        yaw: 0.0,
+        ..*b
+    }
 }
 
 /// `centre`'s horizontal position moved `offset` metres away from `sensor` (same frame); as it

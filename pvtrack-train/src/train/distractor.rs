@@ -13,6 +13,7 @@
 use pvtrack_geometry::{Box3, Isometry, Point};
 
 use super::data::{TrackFrame, Tracklet};
+use super::sample::unit;
 use crate::rng::SplitMix64;
 
 /// Closest and farthest centre-to-centre gap of the pasted person (m).
@@ -101,8 +102,7 @@ pub fn neighbour(
     let Some(donor) = pick_donor(tracklets, target_tracklet, target, rng) else {
         return Vec::new();
     };
-    let unit = 0.5 * (rng.uniform(1.0) + 1.0);
-    let gap = GAP.0 + (GAP.1 - GAP.0) * unit;
+    let gap = GAP.0 + (GAP.1 - GAP.0) * unit(rng);
     let bearing = rng.uniform(core::f32::consts::PI);
     pasted(donor, &target.truth, gap, bearing)
 }

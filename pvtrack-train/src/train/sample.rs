@@ -114,7 +114,7 @@ impl Augment {
 }
 
 /// A uniform draw in `[0, 1)`.
-fn unit(rng: &mut SplitMix64) -> f32 {
+pub(super) fn unit(rng: &mut SplitMix64) -> f32 {
     rng.uniform(0.5) + 0.5
 }
 
