@@ -2,7 +2,8 @@
 //! through `PvTracker::conclude`: a person walking toward the LiDAR with a neighbour beside
 //! them is hidden for a few scans by something between them and the LiDAR, while the only
 //! proposal is on the neighbour. The box is carried at the person's pace instead, and only
-//! when the person's returns are gone *and* something stands in front of them.
+//! when the person's returns are gone *and* something stands in front of them. While only part
+//! of them is hidden, the network's answer counts for less against the pace.
 
 #[path = "network_support.rs"]
 mod network_support;
@@ -31,14 +32,20 @@ fn columns(points: &mut Vec<Point>, x: f32, ys: &[f32]) {
     }
 }
 
+/// The person's three columns (y), metres.
+const PERSON: [f32; 3] = [-0.35, 0.0, 0.35];
+
 /// Scan `t`: the pair at x = 6 − PACE·t, the person left out when `hidden`, and a post 0.3 m
 /// wide at x = 3 (between the LiDAR and them) when `occluder`.
 fn scan(t: usize, hidden: bool, occluder: bool) -> Vec<Point> {
+    scan_showing(t, if hidden { &[] } else { &PERSON }, occluder)
+}
+
+/// Scan `t` as [`scan`], with only the person's columns at `shown` (y) in sight.
+fn scan_showing(t: usize, shown: &[f32], occluder: bool) -> Vec<Point> {
     let x = 6.0 - PACE * t as f32;
     let mut points = Vec::new();
-    if !hidden {
-        columns(&mut points, x, &[-0.35, 0.0, 0.35]);
-    }
+    columns(&mut points, x, shown);
     columns(&mut points, x, &NEIGHBOUR);
     if occluder {
         columns(&mut points, 3.0, &[-0.15, -0.075, 0.0, 0.075, 0.15]);
@@ -207,4 +214,81 @@ fn a_hold_ends_after_its_longest_run() {
         assert_eq!(o.state, TrackState::Compensating, "{o:?}");
     }
     assert!(went_to_neighbour(&out, seen + held), "{out:?}");
+}
+
+#[test]
+fn one_miss_in_a_run_keeps_the_pace_trusted_two_do_not() {
+    let seen = MIN_FOUND_IN_ROW as usize + 1;
+    // `seen` scans found, `misses` with nothing proposed, then two with the person hidden.
+    let story = |misses: usize| -> Vec<(Vec<Point>, Vec<Proposal>)> {
+        let mut scans = story(seen, 0, true);
+        scans.truncate(seen);
+        for t in seen + 1..=seen + misses {
+            scans.push((scan(t, false, false), vec![]));
+        }
+        for t in seen + misses + 1..=seen + misses + 2 {
+            scans.push((scan(t, true, true), vec![on_neighbour()]));
+        }
+        scans
+    };
+    let out = run(RAW, &story(1));
+    assert_eq!(out[seen].state, TrackState::Compensating, "{out:?}");
+    let hidden = &out[seen + 1];
+    assert_eq!(hidden.state, TrackState::Compensating, "{hidden:?}");
+    assert!(hidden.bbox.center[1].abs() < 1e-3, "{hidden:?}");
+    let out = run(RAW, &story(2));
+    assert!(went_to_neighbour(&out, seen + 2), "{out:?}");
+}
+
+#[test]
+fn a_person_partly_hidden_leans_on_the_pace_by_the_share_missing() {
+    // Smoothing on, so the network's centre counts for `centre_gain` of the way from the pace.
+    let smoothed = PvTrackerConfig {
+        centre_gain: 0.8,
+        ..RAW
+    };
+    let seen = MIN_FOUND_IN_ROW as usize + 1;
+    // Then one scan with the person's answer 0.2 m to the side (within the hold's radius),
+    // with one of their three columns in sight.
+    let lean = |config: PvTrackerConfig, occluder: bool| {
+        let mut scans = story(seen, 0, true);
+        scans.truncate(seen);
+        let aside = Proposal {
+            center: [-PACE, -0.2, 0.0],
+            ..on_person()
+        };
+        scans.push((scan_showing(seen + 1, &PERSON[..1], occluder), vec![aside]));
+        let out = run(config, &scans);
+        let o = out[seen];
+        assert_eq!(o.state, TrackState::Tracking, "{o:?}");
+        // Along the walk, the smoothing's lag from the start (a few centimetres).
+        assert!((o.bbox.center[0] - x_at(seen + 1)).abs() < 0.05, "{o:?}");
+        -o.bbox.center[1]
+    };
+    // Nothing in front: thinned is not hidden, the answer counts as usual.
+    let open = lean(smoothed, false);
+    assert!((open - 0.8 * 0.2).abs() < 1e-3, "{open}");
+    // Behind the post with a third of their returns: the answer counts for about a third.
+    let behind = lean(smoothed, true);
+    assert!(
+        behind > 0.0 && behind < 0.5 * open,
+        "{behind} against {open}"
+    );
+    // Switched off, or without the anti-shake compensation: as usual.
+    for config in [
+        PvTrackerConfig {
+            occlusion_radius: 0.0,
+            ..smoothed
+        },
+        PvTrackerConfig {
+            ablation: Ablation {
+                anti_shake: false,
+                ..Ablation::NONE
+            },
+            ..smoothed
+        },
+    ] {
+        let as_usual = lean(config, true);
+        assert!((as_usual - open).abs() < 1e-3, "{config:?}: {as_usual}");
+    }
 }

@@ -108,25 +108,31 @@ pub struct PvTrackerConfig {
     /// LiDAR to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the
     /// shipped model's centre sits short of the true one along that line: 3.4 cm over the 14
     /// robot training folders. `pvtrack calibrate` fits the offset that takes that lean to zero
-    /// there: 0.030 m with the loop's other defaults (`models/calibrate.log`; 0.027 m with the
-    /// blend radius 0.4 m of before). The KITTI-resim training scenes are left out of the fit:
+    /// there: 0.029 m with the loop's other defaults (`models/calibrate.log`; 0.030 m before
+    /// the partial-occlusion lean on the pace, 0.027 m with the blend radius 0.4 m). The KITTI-resim training scenes are left out of the fit:
     /// their car drives and no odometry says so, and the lag adds up to 11 cm of lean the other
     /// way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with the blend
     /// radius 0.4 m and no occlusion hold: 0 → 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 → 62.4 /
     /// 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 / 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 / 70.6;
-    /// with the defaults: 0.027 → 74.1 / 72.5, 0.030 → 72.4 / 72.3 (one of the six draws loses
-    /// KITTI-resim's track 7 at its occlusion).
+    /// with the occlusion hold and blend radius 0.3 m: 0.027 → 74.1 / 72.5, 0.030 → 72.4 / 72.3
+    /// (one of the six draws loses KITTI-resim's track 7 at its occlusion); with the defaults:
+    /// 0.029 → 75.2 / 72.7, 0.030 → 75.3 / 72.6.
     pub range_offset: f32,
-    /// While the person is hidden where their pace puts them (few returns there,
-    /// [`occlusion::thinned`], and returns in front of it along the same lines of sight,
-    /// [`occlusion::covered`]), a winner farther than this from there (metres, horizontally)
-    /// is refused: the box is carried at the person's pace (state Compensating) and the
-    /// template kept, for at most [`occlusion::MAX_HELD_SCANS`] scans. 0 or NaN: never
-    /// refused. Part of the anti-shake compensation, so `no-anti-shake` switches it off too.
+    /// While the person is hidden where their pace puts them (fewer returns there than
+    /// usual, [`occlusion::thinned`], and returns in front of it along the same lines of
+    /// sight, [`occlusion::covered`]), a winner farther than this from there (metres,
+    /// horizontally) is refused: the box is carried at the person's pace (state Compensating)
+    /// and the template kept, for at most [`occlusion::MAX_HELD_SCANS`] scans. A winner within
+    /// it counts for less against the pace, by the share of the returns that is missing (the
+    /// `centre_gain` times the share left). 0 or NaN: neither. Part of the anti-shake
+    /// compensation, so `no-anti-shake` switches it off too.
     /// Measured as for `footprint_exempt_radius` (blend radius 0.4 m, range offset 0.027 m):
     /// off 63.3 / 72.0, 0.1 → 64.1 / 72.0, 0.15 → 64.0 / 72.0, 0.3 → 64.1 / 72.1
     /// (crowd-crossing 60.6 → 61.2, the other robot scenes unchanged); with the blend radius
-    /// 0.3 m: off 63.4 / 72.5, 0.3 → 74.1 / 72.5.
+    /// 0.3 m: off 63.4 / 72.5, 0.3 → 74.1 / 72.5. With the lean on the pace and the rule that
+    /// one miss leaves the pace trusted ([`occlusion::MIN_FOUND_IN_ROW`]; range offset 0.030 m):
+    /// 75.3 / 72.6; without the lean 73.2 / 72.5; without the rule 75.3 / 72.3 (crowd-crossing
+    /// 63.0 → 61.2).
     pub occlusion_radius: f32,
 }
 
@@ -141,7 +147,7 @@ impl PvTrackerConfig {
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
         min_image_contrast: 16.0,
-        range_offset: 0.030,
+        range_offset: 0.029,
         occlusion_radius: 0.3,
     };
 }

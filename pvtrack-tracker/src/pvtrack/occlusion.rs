@@ -3,11 +3,14 @@
 //! sight, and the network then answers on the neighbour with full confidence (KITTI-resim
 //! scene 17, track 7: 1 return in its box at frame 32, 0 at frame 38, its neighbour 0.65 m away
 //! in full view). A miss is the right answer then: the compensation carries the box at the
-//! person's pace and the template keeps the person.
+//! person's pace and the template keeps the person. While the person is only partly hidden,
+//! the network's answer counts for less against the pace (track 4 of the same scene: a
+//! passer-by in front leaves it 300 of its 600 returns for three scans, and the answers lean
+//! onto the passer-by).
 //!
-//! Hidden means both: few returns where the pace puts the person, against how many the person
-//! has had lately ([`thinned`]), and returns *in front of* that place along the same lines of
-//! sight ([`covered`]) — an occluder, not a person who walked elsewhere.
+//! Hidden means both: fewer returns where the pace puts the person than they have had lately
+//! ([`thinned`]), and returns *in front of* that place along the same lines of sight
+//! ([`covered`]) — an occluder, not a person who walked elsewhere.
 
 use pvtrack_geometry::{Box3, Point};
 
@@ -20,8 +23,9 @@ pub const OCCLUDER_GAP: f32 = 0.5;
 /// Returns the person must have had lately before a hole in them means anything.
 pub const MIN_SUPPORT: f32 = 8.0;
 
-/// Scans found in a row before the pace is trusted to say where the person is: right after a
-/// miss, or a wrong answer the miss came with, the pace is a guess.
+/// Scans found in a row before the pace is trusted to say where the person is: after misses,
+/// or a wrong answer the misses came with, the pace is a guess. A single miss in a run (a dip
+/// in the response) does not end the run; a second in a row does.
 pub const MIN_FOUND_IN_ROW: u32 = 5;
 
 /// Scans in a row the box is carried through a hole before the network's answer stands again
@@ -88,9 +92,12 @@ pub fn occluders(scan: &[Point], b: &Box3) -> usize {
 }
 
 /// Whether `support` returns (crop units) are a hole in a person who has had `usual` lately:
-/// fewer than a third of them, after at least [`MIN_SUPPORT`].
+/// fewer than two thirds of them, after at least [`MIN_SUPPORT`]. A third missing already
+/// turns the network's answers toward whatever hides the rest (KITTI-resim 17 / robot mean,
+/// means of six, range offset 0.030 m: fewer than a third → 68.0 / 72.6, a half → 74.7 /
+/// 72.5, two thirds → 75.3 / 72.6, four fifths → 75.0 / 72.5).
 pub fn thinned(support: usize, usual: f32) -> bool {
-    usual >= MIN_SUPPORT && (support as f32) * 3.0 < usual
+    usual >= MIN_SUPPORT && (support as f32) * 3.0 < 2.0 * usual
 }
 
 /// Whether `occluders` returns in front cover a person who has had `usual` lately: at least a
@@ -159,9 +166,9 @@ mod tests {
     }
 
     #[test]
-    fn a_hole_is_a_third_of_the_usual_returns_covered_by_as_many_in_front() {
-        assert!(thinned(9, 30.0));
-        assert!(!thinned(10, 30.0));
+    fn a_hole_is_a_third_of_the_usual_returns_missing_covered_by_a_third_in_front() {
+        assert!(thinned(19, 30.0));
+        assert!(!thinned(20, 30.0));
         // Too few returns lately to tell a hole from noise.
         assert!(!thinned(0, MIN_SUPPORT - 1.0));
         assert!(covered(10, 30.0));

@@ -265,10 +265,23 @@ impl PvTracker<'_, '_> {
             None => false,
         };
         let to_local = local_to_sensor.inverse();
-        // A person hidden behind someone: the winner is elsewhere, carry the box instead.
-        let held = match best {
-            Some(b) if accepted && ablation.anti_shake => {
-                self.hidden_elsewhere(frame, crop, &t, dt, &to_local, &b)
+        // Where the pace puts the person, and how many of their returns are there if
+        // something in front hides them.
+        let paced = self.paced(&t, dt);
+        let hidden = match best {
+            Some(_) if accepted && ablation.anti_shake => {
+                self.hidden_at(frame, crop, &paced, &to_local)
+            }
+            _ => None,
+        };
+        // Hidden, and the winner is elsewhere (on the one they hide behind or beside): carry
+        // the box at the pace instead.
+        let held = match (best, hidden) {
+            (Some(b), Some(_)) if self.held < MAX_HELD_SCANS => {
+                let local = in_region(&paced, &to_local);
+                let (dx, dy) = (b.center[0] - local.center[0], b.center[1] - local.center[1]);
+                let radius = self.config.occlusion_radius;
+                (dx * dx + dy * dy > radius * radius).then_some(paced)
             }
             _ => None,
         };
@@ -313,9 +326,12 @@ impl PvTracker<'_, '_> {
                     self.anti_shake.missing() == 0 && self.anti_shake.last_seen().is_some();
                 // Outside [0, 1) (or NaN) the network's centre stands as it is.
                 if unbroken && (0.0..1.0).contains(&gain) {
-                    let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
+                    // A person partly hidden gives the network less to go on: the pace counts
+                    // for more, by the share of their returns that is missing.
+                    let shown = hidden.map_or(1.0, |returns| returns as f32 / self.usual_support);
+                    let gain = gain * shown;
                     for k in 0..2 {
-                        let predicted = t.bbox.center[k] + step[k];
+                        let predicted = paced.center[k];
                         moved.center[k] = predicted + gain * (moved.center[k] - predicted);
                     }
                 }
@@ -340,7 +356,11 @@ impl PvTracker<'_, '_> {
             }
             (None, None) => {
                 self.anti_shake.record_missing(response);
-                self.found_in_row = 0;
+                // One miss in a long run (a dip in the response) leaves the pace as good as it
+                // was; a second one does not.
+                if self.anti_shake.missing() > 1 {
+                    self.found_in_row = 0;
+                }
                 let state = if self.anti_shake.is_lost() {
                     TrackState::Lost
                 } else {
@@ -359,43 +379,39 @@ impl PvTracker<'_, '_> {
 }
 
 impl PvTracker<'_, '_> {
-    /// Where the pace puts the person (scan frame) when they are hidden there and `winner`
-    /// (region frame) is elsewhere (see `PvTrackerConfig::occlusion_radius`); `None` when the
-    /// winner stands.
-    fn hidden_elsewhere(
+    /// Where the recent pace puts the person this scan (scan frame): the last box moved by the
+    /// pace, at most a person's top speed.
+    fn paced(&self, t: &Tracked, dt: f32) -> Box3 {
+        let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
+        let [x, y, z] = t.bbox.center;
+        Box3 {
+            center: [x + step.x, y + step.y, z],
+            ..t.bbox
+        }
+    }
+
+    /// The person's returns at `paced` (scan frame) when they are hidden there: fewer than
+    /// usual ([`thinned`]) with something in front ([`covered`]); `None` when they are not,
+    /// while the occlusion handling is off (see `PvTrackerConfig::occlusion_radius`), or
+    /// before the pace is trusted.
+    fn hidden_at(
         &self,
         frame: &Frame<'_>,
         crop: &[Point],
-        t: &Tracked,
-        dt: f32,
+        paced: &Box3,
         to_local: &Isometry,
-        winner: &Proposal,
-    ) -> Option<Box3> {
+    ) -> Option<usize> {
         let radius = self.config.occlusion_radius;
-        // NaN or a non-positive radius refuses nothing.
+        // NaN or a non-positive radius switches it off.
         let off = radius.is_nan() || radius <= 0.0;
-        if off || self.found_in_row < MIN_FOUND_IN_ROW || self.held >= MAX_HELD_SCANS {
+        if off || self.found_in_row < MIN_FOUND_IN_ROW {
             return None;
         }
-        let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
-        let [x, y, z] = t.bbox.center;
-        let paced = Box3 {
-            center: [x + step.x, y + step.y, z],
-            ..t.bbox
-        };
-        let local = in_region(&paced, to_local);
-        let (dx, dy) = (
-            winner.center[0] - local.center[0],
-            winner.center[1] - local.center[1],
-        );
-        if dx * dx + dy * dy <= radius * radius {
-            return None;
-        }
-        let returns = support(crop, &local);
-        // The pass over the whole scan only when the person's returns are gone.
+        let returns = support(crop, &in_region(paced, to_local));
+        // The pass over the whole scan only when the person's returns are missing.
         let hidden = thinned(returns, self.usual_support)
-            && covered(occluders(frame.points, &paced), self.usual_support);
-        hidden.then_some(paced)
+            && covered(occluders(frame.points, paced), self.usual_support);
+        hidden.then_some(returns)
     }
 }
 
