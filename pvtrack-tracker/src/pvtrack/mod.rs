@@ -109,9 +109,9 @@ pub struct PvTrackerConfig {
     /// shipped model's centre sits short of the true one along that line: 3.4 cm over the 14
     /// robot training folders. `pvtrack calibrate` fits the offset that takes that lean to zero
     /// there: 0.029 m with the loop's other defaults (`models/calibrate.log`; 0.030 m before
-    /// the partial-occlusion lean on the pace, 0.027 m with the blend radius 0.4 m). The KITTI-resim training scenes are left out of the fit:
-    /// their car drives and no odometry says so, and the lag adds up to 11 cm of lean the other
-    /// way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with the blend
+    /// the partial-occlusion lean on the pace, 0.027 m with the blend radius 0.4 m). The
+    /// KITTI-resim training scenes are left out of the fit: their car drives and no odometry
+    /// says so, and the lag adds up to 11 cm of lean the other way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with the blend
     /// radius 0.4 m and no occlusion hold: 0 → 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 → 62.4 /
     /// 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 / 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 / 70.6;
     /// with the occlusion hold and blend radius 0.3 m: 0.027 → 74.1 / 72.5, 0.030 → 72.4 / 72.3

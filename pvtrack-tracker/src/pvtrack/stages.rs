@@ -268,9 +268,10 @@ impl PvTracker<'_, '_> {
         // Where the pace puts the person, and how many of their returns are there if
         // something in front hides them.
         let paced = self.paced(&t, dt);
+        let paced_local = in_region(&paced, &to_local);
         let hidden = match best {
             Some(_) if accepted && ablation.anti_shake => {
-                self.hidden_at(frame, crop, &paced, &to_local)
+                self.hidden_at(frame, crop, &paced, &paced_local)
             }
             _ => None,
         };
@@ -278,8 +279,10 @@ impl PvTracker<'_, '_> {
         // the box at the pace instead.
         let held = match (best, hidden) {
             (Some(b), Some(_)) if self.held < MAX_HELD_SCANS => {
-                let local = in_region(&paced, &to_local);
-                let (dx, dy) = (b.center[0] - local.center[0], b.center[1] - local.center[1]);
+                let (dx, dy) = (
+                    b.center[0] - paced_local.center[0],
+                    b.center[1] - paced_local.center[1],
+                );
                 let radius = self.config.occlusion_radius;
                 (dx * dx + dy * dy > radius * radius).then_some(paced)
             }
@@ -390,16 +393,16 @@ impl PvTracker<'_, '_> {
         }
     }
 
-    /// The person's returns at `paced` (scan frame) when they are hidden there: fewer than
-    /// usual ([`thinned`]) with something in front ([`covered`]); `None` when they are not,
-    /// while the occlusion handling is off (see `PvTrackerConfig::occlusion_radius`), or
-    /// before the pace is trusted.
+    /// The person's returns at `paced` (scan frame; `paced_local` is it in the region's frame)
+    /// when they are hidden there: fewer than usual ([`thinned`]) with something in front
+    /// ([`covered`]); `None` when they are not, while the occlusion handling is off (see
+    /// `PvTrackerConfig::occlusion_radius`), or before the pace is trusted.
     fn hidden_at(
         &self,
         frame: &Frame<'_>,
         crop: &[Point],
         paced: &Box3,
-        to_local: &Isometry,
+        paced_local: &Box3,
     ) -> Option<usize> {
         let radius = self.config.occlusion_radius;
         // NaN or a non-positive radius switches it off.
@@ -407,7 +410,7 @@ impl PvTracker<'_, '_> {
         if off || self.found_in_row < MIN_FOUND_IN_ROW {
             return None;
         }
-        let returns = support(crop, &in_region(paced, to_local));
+        let returns = support(crop, paced_local);
         // The pass over the whole scan only when the person's returns are missing.
         let hidden = thinned(returns, self.usual_support)
             && covered(occluders(frame.points, paced), self.usual_support);
