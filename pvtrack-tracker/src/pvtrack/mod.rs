@@ -97,25 +97,25 @@ pub struct PvTrackerConfig {
     /// / 69.8, 0.6 → 58.1 / 70.0, 0.5 → 57.0 / 70.0.
     pub centre_gain: f32,
     /// A camera crop whose luminance deviates by less than this (grey levels, 0–255; see
-    /// [`image_contrast`](crate::network::view::image_contrast)) shows nothing and is not fed
-    /// to the network: the template or search branch runs as without a camera (a dark night;
-    /// the network trained on 20 % of samples without one). Measured as for
-    /// `footprint_exempt_radius` (robot mean; crowd / night): 0 → 69.3 (53.8 / 71.0), 16 →
-    /// 70.8 (58.9 / 76.2), 20 → 70.8 (58.4 / 76.2); KITTI-resim 17 unchanged. Night's Success changes between 10 and 14, crowd-crossing's
-    /// from 6 on, the other scenes' not below 25.
+    /// [`image_contrast`](crate::network::view::image_contrast)) shows nothing and is not fed to
+    /// the network: the template or search branch runs as without a camera (a dark night; the
+    /// network trained on 20 % of samples without one). Measured as for `footprint_exempt_radius`
+    /// (robot mean; crowd / night): 0 → 69.3 (53.8 / 71.0), 16 → 70.8 (58.9 / 76.2), 20 → 70.8
+    /// (58.4 / 76.2); KITTI-resim 17 unchanged. Night's Success changes between 10 and 14,
+    /// crowd-crossing's from 6 on, the other scenes' not below 25.
     pub min_image_contrast: f32,
-    /// Metres the found centre moves away from the sensor, along the horizontal line from the
-    /// LiDAR to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the
-    /// shipped model's centre sits short of the true one along that line: 3.4 cm over the 14
-    /// robot training folders. `pvtrack calibrate` fits the offset that takes that lean to zero
-    /// there: 0.029 m with the loop's other defaults (`models/calibrate.log`; 0.030 m before
-    /// the partial-occlusion lean on the pace, 0.027 m with the blend radius 0.4 m). The
-    /// KITTI-resim training scenes are left out of the fit: their car drives and no odometry
-    /// says so, and the lag adds up to 11 cm of lean the other way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with the blend
-    /// radius 0.4 m and no occlusion hold: 0 → 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 → 62.4 /
-    /// 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 / 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 / 70.6;
-    /// with the occlusion hold and blend radius 0.3 m: 0.027 → 74.1 / 72.5, 0.030 → 72.4 / 72.3
-    /// (one of the six draws loses KITTI-resim's track 7 at its occlusion); with the defaults:
+    /// Metres the found centre moves away from the sensor, along the horizontal line from the LiDAR
+    /// to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the shipped
+    /// model's centre sits short of the true one along that line: 3.4 cm over the 14 robot training
+    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.029 m
+    /// with the loop's other defaults (`models/calibrate.log`; 0.030 m before the partial-occlusion
+    /// lean on the pace, 0.027 m with the blend radius 0.4 m). The KITTI-resim training scenes are
+    /// left out of the fit: their car drives and no odometry says so, and the lag adds up to 11 cm
+    /// of lean the other way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with
+    /// the blend radius 0.4 m and no occlusion hold: 0 → 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 →
+    /// 62.4 / 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 / 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 /
+    /// 70.6; with the occlusion hold and blend radius 0.3 m: 0.027 → 74.1 / 72.5, 0.030 → 72.4 /
+    /// 72.3 (one of the six draws loses KITTI-resim's track 7 at its occlusion); with the defaults:
     /// 0.029 → 75.2 / 72.7, 0.030 → 75.3 / 72.6.
     pub range_offset: f32,
     /// While the person is hidden where their pace puts them (fewer returns there than
