@@ -69,8 +69,11 @@ impl Default for AntiShakeConfig {
 #[derive(Clone, Debug)]
 pub struct AntiShake {
     config: AntiShakeConfig,
-    /// Confident centres, current scan frame.
-    centers: HistoryBuf<Vec3, HISTORY>,
+    /// Confident centres (current scan frame), each with the seconds since the confident
+    /// scan before it: scans dropped or missed in between make a gap the pace must span.
+    centers: HistoryBuf<(Vec3, f32), HISTORY>,
+    /// Seconds since the last confident centre.
+    since_found: f32,
     /// Every scan's best response (0 for none), found or missed.
     responses: HistoryBuf<f32, HISTORY>,
     missing: u32,
@@ -83,6 +86,7 @@ impl AntiShake {
             config,
             centers: HistoryBuf::new(),
             responses: HistoryBuf::new(),
+            since_found: 0.0,
             missing: 0,
         }
     }
@@ -115,16 +119,20 @@ impl AntiShake {
         response >= self.config.omega * mean
     }
 
-    /// Records a confident scan: the target's centre and response.
-    pub fn record_found(&mut self, center: Vec3, response: f32) {
-        self.centers.write(center);
+    /// Records a confident scan: the target's centre and response; `dt` is the time since the
+    /// previous scan, seconds.
+    pub fn record_found(&mut self, center: Vec3, response: f32, dt: f32) {
+        let interval = self.since_found + finite_non_negative(dt);
+        self.centers.write((center, interval));
+        self.since_found = 0.0;
         self.record_response(response);
         self.missing = 0;
     }
 
     /// Records a scan where the target was not found, with the best (rejected)
-    /// response of the scan, 0 when there was none.
-    pub fn record_missing(&mut self, response: f32) {
+    /// response of the scan, 0 when there was none; `dt` as for [`Self::record_found`].
+    pub fn record_missing(&mut self, response: f32, dt: f32) {
+        self.since_found += finite_non_negative(dt);
         self.record_response(response);
         self.missing = self.missing.saturating_add(1);
     }
@@ -143,8 +151,9 @@ impl AntiShake {
         // The ring has no mutable view: write the moved centres back in age order.
         let before = self.centers.clone();
         self.centers.clear();
-        for c in before.oldest_ordered() {
-            self.centers.write(t.transform_point(&(*c).into()).coords);
+        for &(c, interval) in before.oldest_ordered() {
+            self.centers
+                .write((t.transform_point(&c.into()).coords, interval));
         }
     }
 
@@ -152,7 +161,7 @@ impl AntiShake {
     pub fn speed(&self) -> f32 {
         let mut path = 0.0;
         let ordered = self.centers.oldest_ordered();
-        for (a, b) in ordered.clone().zip(ordered.skip(1)) {
+        for ((a, _), (b, _)) in ordered.clone().zip(ordered.skip(1)) {
             path += (b - a).norm();
         }
         path.max(self.config.min_speed)
@@ -160,31 +169,45 @@ impl AntiShake {
 
     /// The last confident centre (current frame), if any.
     pub fn last_seen(&self) -> Option<Vec3> {
-        self.centers.recent().copied()
+        self.centers.recent().map(|&(c, _)| c)
     }
 
-    /// Where a missing person is carried this scan: the mean ground step per confident scan
-    /// over the history (z kept still), at most `max_step` metres, damped by
-    /// [`CARRY_DAMPING`] for every scan missed before this one (so the whole carry stays
-    /// within a few steps of the last sighting: nobody is seen walking straight forever).
-    pub fn step(&self, max_step: f32) -> Vec3 {
-        let (Some(newest), Some(oldest)) = (self.centers.recent(), self.centers.oldest()) else {
+    /// The person's ground velocity over the history, metres per second (z kept still): zero
+    /// with fewer than two confident centres or no time between them.
+    pub fn velocity(&self) -> Vec3 {
+        let (Some(&(newest, _)), Some(&(oldest, _))) =
+            (self.centers.recent(), self.centers.oldest())
+        else {
             return Vec3::zeros();
         };
-        if self.centers.len() < 2 {
-            return Vec3::zeros();
+        // The oldest centre's own interval reaches before the history.
+        let span: f32 = self
+            .centers
+            .oldest_ordered()
+            .skip(1)
+            .map(|&(_, dt)| dt)
+            .sum();
+        let mut velocity = (newest - oldest) / span;
+        velocity.z = 0.0;
+        if span > 0.0 && velocity.iter().all(|v| v.is_finite()) {
+            velocity
+        } else {
+            Vec3::zeros()
         }
-        let mut step = (newest - oldest) / (self.centers.len() - 1) as f32;
-        step.z = 0.0;
-        let norm = step.norm();
-        if !norm.is_finite() {
-            return Vec3::zeros();
-        }
-        if norm > max_step {
-            step *= max_step / norm;
+    }
+
+    /// Where the person walks in the `dt` seconds of this scan: the [`Self::velocity`] over
+    /// the history, at most `max_speed` metres per second, damped by [`CARRY_DAMPING`] for
+    /// every scan missed before this one (so the whole carry of a missing person stays within
+    /// a few steps of the last sighting: nobody is seen walking straight forever).
+    pub fn step(&self, dt: f32, max_speed: f32) -> Vec3 {
+        let mut velocity = self.velocity();
+        let speed = velocity.norm();
+        if speed > max_speed {
+            velocity *= max_speed / speed;
         }
         let earlier = self.missing.saturating_sub(1);
-        step * libm::powf(CARRY_DAMPING, earlier as f32)
+        velocity * finite_non_negative(dt) * libm::powf(CARRY_DAMPING, earlier as f32)
     }
 
     /// The search box for the next scan while compensating: `last` (already
@@ -203,6 +226,15 @@ impl AntiShake {
     }
 }
 
+/// `x`, or 0 where it is negative or not a number.
+fn finite_non_negative(x: f32) -> f32 {
+    if x.is_finite() && x > 0.0 {
+        x
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,8 +247,8 @@ mod tests {
     fn first_response_is_accepted_then_threshold_applies() {
         let mut a = AntiShake::new(AntiShakeConfig::default());
         assert!(a.accepts(0.2));
-        a.record_found(Vec3::zeros(), 0.8);
-        a.record_found(Vec3::zeros(), 0.6);
+        a.record_found(Vec3::zeros(), 0.8, 0.1);
+        a.record_found(Vec3::zeros(), 0.6, 0.1);
         // mean 0.7, Ω 0.5 → threshold 0.35
         assert!(a.accepts(0.36));
         assert!(!a.accepts(0.34));
@@ -229,7 +261,7 @@ mod tests {
         let mut a = AntiShake::new(AntiShakeConfig::default());
         assert_eq!(a.speed(), 0.5);
         for i in 0..12 {
-            a.record_found(Vec3::new(0.2 * i as f32, 0.0, 0.0), 1.0);
+            a.record_found(Vec3::new(0.2 * i as f32, 0.0, 0.0), 1.0, 0.1);
         }
         // Ring holds the last 10 centres: 9 steps of 0.2 m.
         assert!((a.speed() - 1.8).abs() < 1e-5, "{}", a.speed());
@@ -239,7 +271,7 @@ mod tests {
     fn region_grows_with_missing_scans_and_is_capped() {
         let mut a = AntiShake::new(AntiShakeConfig::default());
         for i in 0..10 {
-            a.record_found(Vec3::new(0.1 * i as f32, 0.0, 0.0), 1.0);
+            a.record_found(Vec3::new(0.1 * i as f32, 0.0, 0.0), 1.0, 0.1);
         }
         let normal = person().enlarged(1.25, 2.0);
         let r0 = a.region(&person(), &normal);
@@ -248,7 +280,7 @@ mod tests {
                                     // but never below the normal region's edge.
         let expected = |n: u32| (n as f32 * 0.9 + 1.6).max(normal.l);
         for n in 1..=4 {
-            a.record_missing(0.0);
+            a.record_missing(0.0, 0.1);
             let l = a.region(&person(), &normal).l;
             assert!((l - expected(n)).abs() < 1e-5, "n = {n}: {l}");
         }
@@ -257,7 +289,7 @@ mod tests {
             "region must outgrow the normal one"
         );
         for _ in 0..100 {
-            a.record_missing(0.0);
+            a.record_missing(0.0, 0.1);
         }
         assert!(a.is_lost());
         assert_eq!(a.region(&person(), &normal).l, 6.0);
@@ -266,10 +298,10 @@ mod tests {
     #[test]
     fn found_resets_missing() {
         let mut a = AntiShake::new(AntiShakeConfig::default());
-        a.record_missing(0.0);
-        a.record_missing(0.0);
+        a.record_missing(0.0, 0.1);
+        a.record_missing(0.0, 0.1);
         assert_eq!(a.missing(), 2);
-        a.record_found(Vec3::zeros(), 1.0);
+        a.record_found(Vec3::zeros(), 1.0, 0.1);
         assert_eq!(a.missing(), 0);
     }
 
@@ -277,13 +309,13 @@ mod tests {
     fn sudden_drop_is_rejected_but_a_lasting_low_response_is_accepted_again() {
         let mut a = AntiShake::new(AntiShakeConfig::default());
         for _ in 0..HISTORY {
-            a.record_found(Vec3::zeros(), 0.9);
+            a.record_found(Vec3::zeros(), 0.9, 0.1);
         }
         // 0.3 after 0.9s is a shake: rejected.
         assert!(!a.accepts(0.3));
         let mut rejected = 0;
         while !a.accepts(0.3) {
-            a.record_missing(0.3);
+            a.record_missing(0.3, 0.1);
             rejected += 1;
             assert!(
                 rejected < HISTORY,
@@ -294,33 +326,58 @@ mod tests {
         assert_eq!(rejected, 5);
         assert_eq!(a.missing(), 5);
         // A NaN response counts as none and does not poison the mean.
-        a.record_missing(f32::NAN);
+        a.record_missing(f32::NAN, 0.1);
         assert!(a.accepts(0.3));
     }
 
     #[test]
     fn missing_person_is_carried_at_their_pace_damped_and_capped() {
         let mut a = AntiShake::new(AntiShakeConfig::default());
-        assert_eq!(a.step(1.0), Vec3::zeros(), "no history, no motion");
+        assert_eq!(a.step(0.1, 3.0), Vec3::zeros(), "no history, no motion");
         assert_eq!(a.last_seen(), None);
+        // 1 m/s along x, rising (which the ground pace ignores).
         for i in 0..4 {
-            a.record_found(Vec3::new(0.1 * i as f32, 0.0, 0.05 * i as f32), 1.0);
+            a.record_found(Vec3::new(0.1 * i as f32, 0.0, 0.05 * i as f32), 1.0, 0.1);
         }
         assert_eq!(a.last_seen(), Some(Vec3::new(0.3, 0.0, 0.15)));
-        a.record_missing(0.0);
-        let first = a.step(1.0);
+        a.record_missing(0.0, 0.1);
+        let first = a.step(0.1, 3.0);
         assert!(
             (first - Vec3::new(0.1, 0.0, 0.0)).norm() < 1e-6,
             "{first:?}: z stays"
         );
-        assert!((a.step(0.05).norm() - 0.05).abs() < 1e-6, "capped");
-        a.record_missing(0.0);
-        assert!((a.step(1.0).x - 0.1 * CARRY_DAMPING).abs() < 1e-6);
+        assert!((a.step(0.1, 0.5).norm() - 0.05).abs() < 1e-6, "capped");
+        a.record_missing(0.0, 0.1);
+        assert!((a.step(0.1, 3.0).x - 0.1 * CARRY_DAMPING).abs() < 1e-6);
         let mut carried = 0.0;
         for _ in 0..200 {
-            a.record_missing(0.0);
-            carried += a.step(1.0).x;
+            a.record_missing(0.0, 0.1);
+            carried += a.step(0.1, 3.0).x;
         }
         assert!(carried < 0.1 / (1.0 - CARRY_DAMPING), "bounded: {carried}");
+    }
+
+    #[test]
+    fn the_pace_spans_dropped_and_missed_scans_by_their_time() {
+        // 1 m/s along x at 10 Hz; scan 3 never arrives (0.2 s to scan 4) and scan 6 is missed.
+        let mut a = AntiShake::new(AntiShakeConfig::default());
+        for (i, dt) in [(0, 0.1), (1, 0.1), (2, 0.1), (4, 0.2), (5, 0.1)] {
+            a.record_found(Vec3::new(0.1 * i as f32, 0.0, 0.0), 1.0, dt);
+        }
+        a.record_missing(0.0, 0.1);
+        a.record_found(Vec3::new(0.7, 0.0, 0.0), 1.0, 0.1);
+        let v = a.velocity();
+        assert!((v - Vec3::new(1.0, 0.0, 0.0)).norm() < 1e-5, "{v:?}");
+        // A scan after a 0.2 s gap is two steps on.
+        assert!((a.step(0.2, 3.0).x - 0.2).abs() < 1e-6);
+        // Bad intervals add no time: the pace stays finite.
+        a.record_found(Vec3::new(0.8, 0.0, 0.0), 1.0, f32::NAN);
+        a.record_missing(0.0, -1.0);
+        assert!(a.velocity().iter().all(|c| c.is_finite()));
+        assert_eq!(
+            a.step(f32::INFINITY, 3.0),
+            Vec3::zeros(),
+            "no time, no step"
+        );
     }
 }

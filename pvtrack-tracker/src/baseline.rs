@@ -250,7 +250,7 @@ impl SingleTracker for BaselineTracker {
         let output = match best {
             Some((response, c)) if self.anti_shake.accepts(response) => {
                 t.kf.update(c.centroid.x, c.centroid.y);
-                self.anti_shake.record_found(c.centroid, response);
+                self.anti_shake.record_found(c.centroid, response, dt);
                 let (x, y) = t.kf.position();
                 let z = c.centroid.z + t.z_offset;
                 let (vx, vy) = t.kf.velocity();
@@ -274,7 +274,7 @@ impl SingleTracker for BaselineTracker {
             }
             other => {
                 self.anti_shake
-                    .record_missing(other.map_or(0.0, |(r, _)| r));
+                    .record_missing(other.map_or(0.0, |(r, _)| r), dt);
                 t.bbox = predicted;
                 let state = if self.anti_shake.is_lost() {
                     TrackState::Lost

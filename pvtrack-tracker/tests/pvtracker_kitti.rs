@@ -171,7 +171,7 @@ fn tracks_the_real_pedestrian_without_nan() {
 
 #[test]
 fn human_prior_accepts_the_real_pedestrian_and_rejects_a_wall() {
-    use pvtrack_tracker::pvtrack::person_sized;
+    use pvtrack_tracker::pvtrack::{person_sized, Sight};
     let Some(path) = require("kitti/gt_database/0_Pedestrian_0.bin") else {
         return;
     };
@@ -184,7 +184,10 @@ fn human_prior_accepts_the_real_pedestrian_and_rejects_a_wall() {
         person.iter().map(|p| p.y).sum::<f32>() / n,
     );
     let centre = [mx, my, 0.9];
-    assert!(person_sized(&person, &centre, 0.0), "the real pedestrian");
+    assert!(
+        person_sized(&person, &centre, 0.0, &Sight::UNBOUNDED),
+        "the real pedestrian"
+    );
     // Standing on ground: the ground is not counted as the person.
     let mut on_ground = person.clone();
     for i in 0..30 {
@@ -193,7 +196,10 @@ fn human_prior_accepts_the_real_pedestrian_and_rejects_a_wall() {
             on_ground.push(Point::new(x, y, -0.05, 0.1));
         }
     }
-    assert!(person_sized(&on_ground, &centre, 0.0), "on the ground");
+    assert!(
+        person_sized(&on_ground, &centre, 0.0, &Sight::UNBOUNDED),
+        "on the ground"
+    );
     // A partial scan (a dozen points of the legs) only has to respect the upper limits.
     let legs: Vec<Point> = person
         .iter()
@@ -202,7 +208,10 @@ fn human_prior_accepts_the_real_pedestrian_and_rejects_a_wall() {
         .take(12)
         .copied()
         .collect();
-    assert!(person_sized(&legs, &centre, 0.0), "partial");
+    assert!(
+        person_sized(&legs, &centre, 0.0, &Sight::UNBOUNDED),
+        "partial"
+    );
     // A wall 2 m wide and 2 m tall is not a person.
     let wall: Vec<Point> = (0..400)
         .map(|i| {
@@ -214,6 +223,12 @@ fn human_prior_accepts_the_real_pedestrian_and_rejects_a_wall() {
             )
         })
         .collect();
-    assert!(!person_sized(&wall, &[0.0, 0.0, 1.0], 0.0), "a wall");
-    assert!(!person_sized(&[], &centre, 0.0), "no support");
+    assert!(
+        !person_sized(&wall, &[0.0, 0.0, 1.0], 0.0, &Sight::UNBOUNDED),
+        "a wall"
+    );
+    assert!(
+        !person_sized(&[], &centre, 0.0, &Sight::UNBOUNDED),
+        "no support"
+    );
 }

@@ -85,6 +85,20 @@ const RAW: PvTrackerConfig = PvTrackerConfig {
 /// Starts on the person at x = 6 and concludes scans 1, 2, … with the given points and
 /// proposals; the outputs.
 fn run(config: PvTrackerConfig, scans: &[(Vec<Point>, Vec<Proposal>)]) -> Vec<TrackOutput> {
+    let timed: Vec<_> = scans
+        .iter()
+        .enumerate()
+        .map(|(k, (points, proposals))| (k + 1, points.clone(), proposals.clone()))
+        .collect();
+    run_at(config, &timed)
+}
+
+/// As [`run`], each scan with its number (its time in tenths of a second): the missing
+/// numbers are scans that never arrived.
+fn run_at(
+    config: PvTrackerConfig,
+    scans: &[(usize, Vec<Point>, Vec<Proposal>)],
+) -> Vec<TrackOutput> {
     let (buf, len) = seeded_weights(5);
     let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
     let mut storage = Box::new(PvStorage::new());
@@ -101,8 +115,8 @@ fn run(config: PvTrackerConfig, scans: &[(Vec<Point>, Vec<Proposal>)]) -> Vec<Tr
     let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
     tracker.init(&frame(&first_points, 0), first).unwrap();
     let mut outputs = Vec::new();
-    for (t, (points, given)) in scans.iter().enumerate() {
-        let now = frame(points, t + 1);
+    for (t, points, given) in scans {
+        let now = frame(points, *t);
         let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
         let mut all = [Proposal::EMPTY; PROPOSALS];
         all[..given.len()].copy_from_slice(given);
@@ -152,6 +166,49 @@ fn a_person_hidden_behind_someone_is_carried_at_their_pace_not_moved_to_the_neig
         "{last:?}"
     );
     assert!(last.bbox.center[1].abs() < 1e-3, "{last:?}");
+}
+
+#[test]
+fn the_pace_spans_scans_that_never_arrived_by_their_time() {
+    // Scan 3 is dropped while the person is in sight, scan `seen + 3` while they are hidden:
+    // the pace is the person's speed, not their step per scan received.
+    let seen = MIN_FOUND_IN_ROW as usize + 2;
+    let found = (1..=seen + 1).filter(|&t| t != 3);
+    let hidden = [seen + 2, seen + 4, seen + 5];
+    let mut last = 0;
+    let mut scans = Vec::new();
+    for t in found.chain(hidden) {
+        // The region is centred on the last box, where the person was at scan `last`.
+        let walked = -PACE * (t - last) as f32;
+        let gone = hidden.contains(&t);
+        let proposal = if gone {
+            Proposal {
+                center: [walked, 0.65, 0.0],
+                ..on_neighbour()
+            }
+        } else {
+            Proposal {
+                center: [walked, 0.0, 0.0],
+                ..on_person()
+            }
+        };
+        scans.push((t, scan(t, gone, gone), vec![proposal]));
+        last = t;
+    }
+    let out = run_at(RAW, &scans);
+    for ((t, _, _), o) in scans.iter().zip(&out) {
+        let expected = if hidden.contains(t) {
+            TrackState::Compensating
+        } else {
+            TrackState::Tracking
+        };
+        assert_eq!(o.state, expected, "scan {t}: {o:?}");
+        assert!(
+            (o.bbox.center[0] - x_at(*t)).abs() < 1e-3,
+            "scan {t}: {o:?}"
+        );
+        assert!(o.bbox.center[1].abs() < 1e-3, "scan {t}: {o:?}");
+    }
 }
 
 /// Whether the first hidden scan of `out` (after `seen`) went to the neighbour.

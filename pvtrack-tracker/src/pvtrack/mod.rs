@@ -21,7 +21,7 @@ mod priors;
 mod stages;
 
 pub use blend::blend_nearby;
-pub use priors::{ground_under, person_sized, person_tall};
+pub use priors::{ground_under, person_sized, person_tall, Sight};
 pub use stages::Prepared;
 
 const SEARCH_PIXELS: usize = SEARCH_IMAGE_SIDE * SEARCH_IMAGE_SIDE * 3;
@@ -67,7 +67,7 @@ pub struct PvTrackerConfig {
     /// 25.3 and gain 0 scores 43.3, hence the default 0.
     pub yaw_gain: f32,
     /// How far a found target's heading turns toward its walking direction each scan (0:
-    /// never), once it walks faster than [`MIN_WALKING_SPEED`] (the mean step over the
+    /// never), once it walks faster than [`MIN_WALKING_SPEED`] (the velocity over the
     /// anti-shake history).
     pub walk_gain: f32,
     /// The winner's centre is the score-weighted mean of the candidates within this distance

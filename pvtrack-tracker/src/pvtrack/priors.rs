@@ -5,13 +5,88 @@ use pvtrack_geometry::Point;
 
 use crate::config::*;
 
+/// The band of elevations a scan covers, seen from its LiDAR: close to it, the band is
+/// narrower than a person is tall (a VLP-16 on a 0.65 m mast sees 0.22–1.08 m of someone 1.6 m
+/// away), so no one there can show a person's height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sight {
+    /// The LiDAR, in the frame of the points the priors look at (z up).
+    sensor: [f32; 3],
+    /// Tangents of the lowest and the highest elevation of a return.
+    tan_low: f32,
+    tan_high: f32,
+}
+
+impl Sight {
+    /// No limit on what the LiDAR sees: every full scan of a person shows their height.
+    pub const UNBOUNDED: Self = Self {
+        sensor: [0.0; 3],
+        tan_low: f32::NEG_INFINITY,
+        tan_high: f32::INFINITY,
+    };
+
+    /// The band a whole scan (LiDAR at the origin) covers: the lowest and the highest
+    /// elevation of its returns. The whole scan, not a region of it, so that something tall
+    /// somewhere shows the top of the band (with nothing above the rings anywhere, the band is
+    /// narrower than the LiDAR's and the priors more lenient close to it). Returns within
+    /// [`SIGHT_MIN_RANGE`] of the LiDAR horizontally, and returns not finite, say nothing of
+    /// it; with none left, unbounded.
+    pub fn of(scan: &[Point]) -> Self {
+        let (mut tan_low, mut tan_high) = (f32::INFINITY, f32::NEG_INFINITY);
+        for p in scan {
+            let range = libm::sqrtf(p.x * p.x + p.y * p.y);
+            let tan = p.z / range;
+            if range.is_finite() && range >= SIGHT_MIN_RANGE && tan.is_finite() {
+                tan_low = tan_low.min(tan);
+                tan_high = tan_high.max(tan);
+            }
+        }
+        if tan_low > tan_high {
+            return Self::UNBOUNDED;
+        }
+        Self {
+            sensor: [0.0; 3],
+            tan_low,
+            tan_high,
+        }
+    }
+
+    /// The same band with the LiDAR at `sensor` (the frame the priors look at, z up).
+    pub fn from(self, sensor: &Point) -> Self {
+        Self {
+            sensor: [sensor.x, sensor.y, sensor.z],
+            ..self
+        }
+    }
+
+    /// The height of the band at `center`'s horizontal range, metres.
+    fn visible_height(&self, center: &[f32; 3]) -> f32 {
+        let (dx, dy) = (center[0] - self.sensor[0], center[1] - self.sensor[1]);
+        libm::sqrtf(dx * dx + dy * dy) * (self.tan_high - self.tan_low)
+    }
+
+    /// The least height a full scan of a person at `center` shows: a person's least height,
+    /// or [`PRIOR_VISIBLE_SHARE`] of the band there where that is less.
+    fn least_height(&self, center: &[f32; 3]) -> f32 {
+        let visible = PRIOR_VISIBLE_SHARE * self.visible_height(center);
+        // NaN (a band of infinite tangents at zero range) limits nothing.
+        if visible < PRIOR_HEIGHT.0 {
+            visible
+        } else {
+            PRIOR_HEIGHT.0
+        }
+    }
+}
+
 /// Whether the supporting points of a proposal are person-sized: the points of `crop` (region
 /// frame) in a [`PRIOR_WINDOW`] footprint around `center`, above the local ground (the lowest
 /// point of their third of the window plus [`PRIOR_GROUND_CLEARANCE`], when the column is
-/// person-tall) and below a person's height over it. Partial scans (few points) only have to
-/// respect the upper limits.
-pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
-    Support::measure(crop, center, yaw).is_some_and(|s| s.fits_footprint() && s.fits_height())
+/// person-tall) and below a person's height over it, and as tall as a person there can show in
+/// `sight`. Partial scans (few points) only have to respect the upper
+/// limits.
+pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32, sight: &Sight) -> bool {
+    Support::measure(crop, center, yaw)
+        .is_some_and(|s| s.fits_footprint() && s.fits_height(sight.least_height(center)))
 }
 
 /// [`person_sized`] without the footprint's upper limits: something at least a person's height
@@ -19,8 +94,8 @@ pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
 /// where the person was just seen, where someone walking beside them makes the window's
 /// support too wide for one person. A wall passes it too (support above a person's height over
 /// the ground is cut, not counted): only the footprint tells a wall from a person.
-pub fn person_tall(crop: &[Point], center: &[f32; 3], yaw: f32) -> bool {
-    Support::measure(crop, center, yaw).is_some_and(|s| s.fits_height())
+pub fn person_tall(crop: &[Point], center: &[f32; 3], yaw: f32, sight: &Sight) -> bool {
+    Support::measure(crop, center, yaw).is_some_and(|s| s.fits_height(sight.least_height(center)))
 }
 
 /// The extents of a proposal's supporting points.
@@ -70,7 +145,8 @@ impl Support {
             }
         }
         // Only a column as tall as a person can stand on visible ground; a thin band of
-        // points (a partial scan) keeps all its points.
+        // points (a partial scan, or someone too close for the ground beneath to show) keeps
+        // all its points.
         let clearance = if highest - lowest >= PRIOR_HEIGHT.0 {
             PRIOR_GROUND_CLEARANCE
         } else {
@@ -105,11 +181,12 @@ impl Support {
             && self.length <= PRIOR_LENGTH.1 + PRIOR_FOOTPRINT_SLACK
     }
 
-    /// No taller than a person; on a full scan also no thinner and no shorter.
-    fn fits_height(&self) -> bool {
+    /// No taller than a person; on a full scan also no thinner, and no shorter than `least`
+    /// metres.
+    fn fits_height(&self, least: f32) -> bool {
         let full_scan = self.count >= PRIOR_FULL_SCAN_POINTS;
         // The lowest clearance is cut away with the ground: allow for it in the height.
-        let lower = self.length >= PRIOR_WIDTH.0 && self.tall + self.clearance >= PRIOR_HEIGHT.0;
+        let lower = self.length >= PRIOR_WIDTH.0 && self.tall + self.clearance >= least;
         self.tall <= PRIOR_HEIGHT.1 + PRIOR_SLACK && (!full_scan || lower)
     }
 }
@@ -162,13 +239,23 @@ mod tests {
                 crop.push(Point::new(x, y, -1.75 + 0.3 * x, 0.0));
             }
         }
-        assert!(person_sized(&crop, &[0.0, 0.0, -0.85], 0.0));
+        assert!(person_sized(
+            &crop,
+            &[0.0, 0.0, -0.85],
+            0.0,
+            &Sight::UNBOUNDED
+        ));
         // Flat ground only (no person): nothing stands there.
         let flat: Vec<Point> = crop[40..]
             .iter()
             .map(|p| Point::new(p.x, p.y, -1.75, 0.0))
             .collect();
-        assert!(!person_sized(&flat, &[0.0, 0.0, -0.85], 0.0));
+        assert!(!person_sized(
+            &flat,
+            &[0.0, 0.0, -0.85],
+            0.0,
+            &Sight::UNBOUNDED
+        ));
     }
 
     #[test]
@@ -185,28 +272,28 @@ mod tests {
             .chain(neighbour.into_iter().flatten())
             .collect();
         let at = [0.0, 0.0, -0.85];
-        assert!(person_sized(&alone, &at, 0.0));
-        assert!(person_tall(&alone, &at, 0.0));
-        assert!(!person_sized(&pair, &at, 0.0));
-        assert!(person_tall(&pair, &at, 0.0));
+        assert!(person_sized(&alone, &at, 0.0, &Sight::UNBOUNDED));
+        assert!(person_tall(&alone, &at, 0.0, &Sight::UNBOUNDED));
+        assert!(!person_sized(&pair, &at, 0.0, &Sight::UNBOUNDED));
+        assert!(person_tall(&pair, &at, 0.0, &Sight::UNBOUNDED));
         // A wall fails the footprint, not the height: support above a person's height over
         // the ground is cut, not counted. Bare ground and low clutter fail both.
         let wall: Vec<Point> = (0..10)
             .flat_map(|j| column(-1.7, 1.3, [0.0, -0.9 + 0.2 * j as f32]))
             .collect();
-        assert!(!person_sized(&wall, &at, 0.0));
-        assert!(person_tall(&wall, &at, 0.0));
+        assert!(!person_sized(&wall, &at, 0.0, &Sight::UNBOUNDED));
+        assert!(person_tall(&wall, &at, 0.0, &Sight::UNBOUNDED));
         let flat: Vec<Point> = (-9..=9)
             .flat_map(|i| {
                 (-9..=9).map(move |j| Point::new(0.1 * i as f32, 0.1 * j as f32, -1.75, 0.0))
             })
             .collect();
-        assert!(!person_tall(&flat, &at, 0.0));
+        assert!(!person_tall(&flat, &at, 0.0, &Sight::UNBOUNDED));
         let low: Vec<Point> = (0..10)
             .flat_map(|j| column(-1.7, -1.1, [0.1 * j as f32, 0.0]))
             .collect();
-        assert!(!person_tall(&low, &at, 0.0));
-        assert!(!person_tall(&[], &at, 0.0));
+        assert!(!person_tall(&low, &at, 0.0, &Sight::UNBOUNDED));
+        assert!(!person_tall(&[], &at, 0.0, &Sight::UNBOUNDED));
     }
 
     #[test]
@@ -214,5 +301,73 @@ mod tests {
         let crop: Vec<Point> = column(-0.5, 0.1, [0.0, 0.0]).collect();
         assert_eq!(ground_under(&crop, &[0.0, 0.0, -0.8]), None);
         assert_eq!(ground_under(&[], &[0.0, 0.0, 0.0]), None);
+    }
+
+    /// A VLP-16's rings (±15°, 2° apart) at the origin, 0.65 m over flat ground: hitting a
+    /// column 0.4 m wide from `bottom` to `top` (over the ground) `range` metres ahead, the
+    /// ground beside it, and a tree 4 m behind, taller than the rings reach.
+    fn vlp16_scan(range: f32, bottom: f32, top: f32) -> Vec<Point> {
+        let mut points = Vec::new();
+        for ring in 0..16 {
+            let tan = libm::tanf((-15.0 + 2.0 * ring as f32).to_radians());
+            for step in -10..=10 {
+                let y = 0.02 * step as f32;
+                let z = range * tan;
+                if z + 0.65 >= bottom && z + 0.65 <= top {
+                    points.push(Point::new(range, y, z, 0.3));
+                }
+                if tan < 0.0 {
+                    // Beside the column, the ring reaches the ground.
+                    points.push(Point::new(0.65 / -tan, y + 1.0, -0.65, 0.1));
+                }
+                points.push(Point::new(-4.0, y, 4.0 * tan, 0.2));
+            }
+        }
+        points
+    }
+
+    #[test]
+    fn a_person_too_close_to_show_their_height_is_still_person_sized() {
+        // The priors' frame here is the scan's: the LiDAR at its origin.
+        let sensor = Point::new(0.0, 0.0, 0.0, 0.0);
+        let at = [1.6, 0.0, -0.2];
+        // 1.6 m away the rings span 0.22–1.08 m of a 1.7 m person: 0.86 m.
+        let person = vlp16_scan(1.6, 0.0, 1.7);
+        let sight = Sight::of(&person).from(&sensor);
+        assert!(
+            (sight.visible_height(&at) - 0.857).abs() < 0.01,
+            "{sight:?}"
+        );
+        let unbounded = Sight::UNBOUNDED;
+        assert!(
+            !person_sized(&person, &at, 0.0, &unbounded),
+            "shorter than a person"
+        );
+        assert!(person_sized(&person, &at, 0.0, &sight));
+        assert!(person_tall(&person, &at, 0.0, &sight));
+        // Low clutter is no taller for being close.
+        let low = vlp16_scan(1.6, 0.0, 0.6);
+        let low_sight = Sight::of(&low).from(&sensor);
+        assert_eq!(low_sight, sight, "the tree shows the top of the band");
+        assert!(!person_sized(&low, &at, 0.0, &low_sight));
+        // Farther away the band outgrows a person: the least height is a person's again.
+        let far = [6.0, 0.0, -0.2];
+        assert_eq!(sight.least_height(&far), PRIOR_HEIGHT.0);
+    }
+
+    #[test]
+    fn a_sight_of_nothing_limits_nothing() {
+        assert_eq!(Sight::of(&[]), Sight::UNBOUNDED);
+        let useless = [
+            Point::new(0.1, 0.0, 1.0, 0.0),
+            Point::new(f32::NAN, 3.0, 0.0, 0.0),
+            Point::new(f32::INFINITY, 0.0, 0.0, 0.0),
+        ];
+        assert_eq!(Sight::of(&useless), Sight::UNBOUNDED);
+        assert_eq!(Sight::UNBOUNDED.least_height(&[0.0; 3]), PRIOR_HEIGHT.0);
+        assert_eq!(
+            Sight::UNBOUNDED.least_height(&[3.0, 0.0, 0.0]),
+            PRIOR_HEIGHT.0
+        );
     }
 }

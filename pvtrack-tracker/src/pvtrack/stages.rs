@@ -12,7 +12,7 @@ use super::occlusion::{
     covered, occluders, support, thinned, usual_support, MAX_HELD_SCANS, MIN_FOUND_IN_ROW,
 };
 use super::{
-    blend_nearby, crop_region, ground_under, person_sized, person_tall, PvTracker, Tracked,
+    blend_nearby, crop_region, ground_under, person_sized, person_tall, PvTracker, Sight, Tracked,
 };
 use crate::baseline::scan_interval;
 use crate::config::*;
@@ -69,7 +69,7 @@ impl PvTracker<'_, '_> {
             let center = match self.anti_shake.last_seen() {
                 Some(seen) if self.anti_shake.is_lost() => [seen.x, seen.y, z],
                 _ => {
-                    let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
+                    let step = self.anti_shake.step(dt, MAX_PERSON_SPEED);
                     [x + step.x, y + step.y, z]
                 }
             };
@@ -245,14 +245,22 @@ impl PvTracker<'_, '_> {
         // widen the support (see `PvTrackerConfig::footprint_exempt_radius`).
         let exempt = self.config.footprint_exempt_radius;
         let crop = &self.buf.crop[..cropped];
+        let to_local = local_to_sensor.inverse();
+        let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&to_local);
+        // Only the priors look at it: the pass over the scan only when they are on.
+        let sight = if ablation.priors {
+            Sight::of(frame.points).from(&sensor)
+        } else {
+            Sight::UNBOUNDED
+        };
         let best = order.iter().map(|&i| proposals[i]).find(|p| {
             let distance2 = p.center[0] * p.center[0] + p.center[1] * p.center[1];
             // NaN or a non-positive radius exempts nothing.
             let near = exempt > 0.0 && distance2 <= exempt * exempt;
             match (ablation.priors, near) {
                 (false, _) => true,
-                (true, true) => person_tall(crop, &p.center, p.yaw),
-                (true, false) => person_sized(crop, &p.center, p.yaw),
+                (true, true) => person_tall(crop, &p.center, p.yaw, &sight),
+                (true, false) => person_sized(crop, &p.center, p.yaw, &sight),
             }
         });
         // Averaged with its near-duplicates among the candidates inside the region.
@@ -264,7 +272,6 @@ impl PvTracker<'_, '_> {
             Some(_) => true,
             None => false,
         };
-        let to_local = local_to_sensor.inverse();
         // Where the pace puts the person, and how many of their returns are there if
         // something in front hides them.
         let paced = self.paced(&t, dt);
@@ -292,7 +299,6 @@ impl PvTracker<'_, '_> {
             self.held = 0;
         }
 
-        let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&to_local);
         let found = best.filter(|_| accepted).and_then(|p| {
             let z = match ground_under(crop, &p.center) {
                 Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
@@ -313,7 +319,8 @@ impl PvTracker<'_, '_> {
                 // Seen where the pace puts them, so the pace carries on undamped; the template
                 // keeps the person as last seen.
                 self.held += 1;
-                self.anti_shake.record_found(carried.center_vec(), response);
+                self.anti_shake
+                    .record_found(carried.center_vec(), response, dt);
                 t.bbox = carried;
                 TrackOutput {
                     bbox: t.bbox,
@@ -338,14 +345,15 @@ impl PvTracker<'_, '_> {
                         moved.center[k] = predicted + gain * (moved.center[k] - predicted);
                     }
                 }
-                self.anti_shake.record_found(moved.center_vec(), response);
+                self.anti_shake
+                    .record_found(moved.center_vec(), response, dt);
                 self.found_in_row = self.found_in_row.saturating_add(1);
                 let returns = support(crop, &in_region(&moved, &to_local));
                 self.usual_support = usual_support(self.usual_support, returns);
                 // A walking person faces where they walk: turn the heading part of the way.
-                let step = self.anti_shake.step(f32::INFINITY);
-                if self.config.walk_gain > 0.0 && step.norm() > MIN_WALKING_SPEED * dt {
-                    let walking = libm::atan2f(step.y, step.x);
+                let velocity = self.anti_shake.velocity();
+                if self.config.walk_gain > 0.0 && velocity.norm() > MIN_WALKING_SPEED {
+                    let walking = libm::atan2f(velocity.y, velocity.x);
                     let turn = self.config.walk_gain * wrap_angle(walking - moved.yaw);
                     moved.yaw = wrap_angle(moved.yaw + turn);
                 }
@@ -358,7 +366,7 @@ impl PvTracker<'_, '_> {
                 }
             }
             (None, None) => {
-                self.anti_shake.record_missing(response);
+                self.anti_shake.record_missing(response, dt);
                 // One miss in a long run (a dip in the response) leaves the pace as good as it
                 // was; a second one does not.
                 if self.anti_shake.missing() > 1 {
@@ -385,7 +393,7 @@ impl PvTracker<'_, '_> {
     /// Where the recent pace puts the person this scan (scan frame): the last box moved by the
     /// pace, at most a person's top speed.
     fn paced(&self, t: &Tracked, dt: f32) -> Box3 {
-        let step = self.anti_shake.step(MAX_PERSON_SPEED * dt);
+        let step = self.anti_shake.step(dt, MAX_PERSON_SPEED);
         let [x, y, z] = t.bbox.center;
         Box3 {
             center: [x + step.x, y + step.y, z],
