@@ -2,7 +2,7 @@
 # The README's table of the tracking loop's stages: each row one `models/mean-of-six.sh` run of
 # the shipped model, and of the README's seed-2 model when WORKDIR/pvtrack-s2.pvw exists (the
 # recipe of models/train.sh with --seed 2).
-# Usage: models/stages.sh WORKDIR   (as for models/mean-of-six.sh). About 10 min.
+# Usage: models/stages.sh WORKDIR   (as for models/mean-of-six.sh). About 18 min.
 set -euo pipefail
 WORK=${1:?usage: models/stages.sh WORKDIR}
 HERE=$(cd "$(dirname "$0")" && pwd)

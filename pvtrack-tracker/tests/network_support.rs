@@ -1,5 +1,6 @@
 //! Shared by the network and tracker tests: a container of seeded random weights, 4-byte
-//! aligned so the tensors are read in place, and the ground of the tracker tests' scenes.
+//! aligned so the tensors are read in place, and the ground and scans of the tracker tests'
+//! scenes.
 //! (Also built alone as a test crate with no tests.)
 #![allow(dead_code)]
 
@@ -25,4 +26,30 @@ pub fn flat_ground() -> impl Iterator<Item = Point> {
     (0..40).flat_map(|i| {
         (0..20).map(move |j| Point::new(2.0 + 0.3 * i as f32, -3.0 + 0.3 * j as f32, -1.75, 0.1))
     })
+}
+
+/// Height of the LiDAR over the ground in [`vlp16_scan`] (a robot's mast), metres.
+pub const MAST: f32 = 0.65;
+
+/// A VLP-16's rings (±15°, 2° apart) from the origin, [`MAST`] over flat ground: hitting a
+/// column 0.4 m wide, standing on the ground `range` metres ahead and `top` metres tall, the
+/// ground beside it (from 2.43 m, where the lowest ring meets it), and a tree 4 m behind,
+/// taller than the rings reach.
+pub fn vlp16_scan(range: f32, top: f32) -> Vec<Point> {
+    let mut points = Vec::new();
+    for ring in 0..16 {
+        let tan = libm::tanf((-15.0 + 2.0 * ring as f32).to_radians());
+        for step in -10..=10 {
+            let y = 0.02 * step as f32;
+            let z = range * tan;
+            if z + MAST <= top {
+                points.push(Point::new(range, y, z, 0.3));
+            }
+            if tan < 0.0 {
+                points.push(Point::new(MAST / -tan, y + 1.0, -MAST, 0.1));
+            }
+            points.push(Point::new(-4.0, y, 4.0 * tan, 0.2));
+        }
+    }
+    points
 }

@@ -1,7 +1,8 @@
 //! The last stage's choices, driven by hand-made proposals through `PvTracker::conclude` (the
 //! network's own proposals, from seeded weights, land anywhere): a neighbour beside the person
 //! no longer fails every proposal on them, a found centre takes part of the way from the
-//! paced prediction, and the range offset moves it away from the sensor.
+//! paced prediction, the range offset moves it away from the sensor, and a person too close
+//! for the LiDAR to show their height still passes the size priors.
 
 #[path = "network_support.rs"]
 mod network_support;
@@ -11,7 +12,7 @@ use pvtrack_geometry::{Box3, Point};
 use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
 use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
-use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{person_sized, PvStorage, PvTracker, PvTrackerConfig, Sight};
 use pvtrack_tracker::{Frame, Odometry, SingleTracker, TrackOutput, TrackState};
 
 /// Columns of points 1.7 m tall at `x`, one per `ys`, and flat ground around them.
@@ -54,6 +55,17 @@ fn conclude_scans(
     points: &[Point],
     scans: &[&[Proposal]],
 ) -> Vec<TrackOutput> {
+    let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
+    conclude_from(config, first, points, scans)
+}
+
+/// As [`conclude_scans`], starting on `first`.
+fn conclude_from(
+    config: PvTrackerConfig,
+    first: Box3,
+    points: &[Point],
+    scans: &[&[Proposal]],
+) -> Vec<TrackOutput> {
     let (buf, len) = seeded_weights(5);
     let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
     let mut storage = Box::new(PvStorage::new());
@@ -64,7 +76,6 @@ fn conclude_scans(
         calib: None,
         timestamp_us: t * 100_000,
     };
-    let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
     tracker.init(&frame(0), first).unwrap();
     let mut outputs = Vec::new();
     for (t, given) in scans.iter().enumerate() {
@@ -181,4 +192,32 @@ fn a_range_offset_moves_the_found_centre_along_the_line_from_the_sensor() {
     let (r, r0) = (out[0].hypot(out[1]), plain[0].hypot(plain[1]));
     assert!((r - r0 - 0.05).abs() < 1e-4, "{out:?} vs {plain:?}");
     assert!((out[1] / out[0] - plain[1] / plain[0]).abs() < 1e-5);
+}
+
+#[test]
+fn a_person_too_close_for_the_lidar_to_show_their_height_is_still_found() {
+    use network_support::{vlp16_scan, MAST};
+    // 1.6 m from a VLP-16 on a 0.65 m mast the rings span 0.22–1.08 m of a 1.7 m person:
+    // shorter than a person, but all of them the LiDAR can see there.
+    let person = vlp16_scan(1.6, 1.7);
+    let at = [1.6, 0.0, 0.85 - MAST];
+    let sight = Sight::of(&person);
+    assert!(
+        !person_sized(&person, &at, 0.0, &Sight::UNBOUNDED),
+        "shorter than a person"
+    );
+    assert!(person_sized(&person, &at, 0.0, &sight));
+    // Low clutter is no taller for being close (the tree behind shows the band's top).
+    let low = vlp16_scan(1.6, 0.6);
+    assert_eq!(Sight::of(&low), sight);
+    assert!(!person_sized(&low, &at, 0.0, &sight));
+
+    // The tracker finds them there (the answer 0.05 m on), where it found nobody before.
+    let first = Box3::new([1.6, 0.0, 0.85 - MAST], 0.5, 0.6, 1.7, 0.0);
+    let on_person = proposal(0.05, 0.0, 0.9);
+    let out = conclude_from(RAW, first, &person, &[&[on_person]]);
+    assert_eq!(out[0].state, TrackState::Tracking, "{out:?}");
+    assert!((out[0].bbox.center[0] - 1.65).abs() < 1e-4, "{out:?}");
+    let out = conclude_from(RAW, first, &low, &[&[on_person]]);
+    assert_eq!(out[0].state, TrackState::Compensating, "{out:?}");
 }

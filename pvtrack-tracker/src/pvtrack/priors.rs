@@ -303,58 +303,6 @@ mod tests {
         assert_eq!(ground_under(&[], &[0.0, 0.0, 0.0]), None);
     }
 
-    /// A VLP-16's rings (±15°, 2° apart) at the origin, 0.65 m over flat ground: hitting a
-    /// column 0.4 m wide from `bottom` to `top` (over the ground) `range` metres ahead, the
-    /// ground beside it, and a tree 4 m behind, taller than the rings reach.
-    fn vlp16_scan(range: f32, bottom: f32, top: f32) -> Vec<Point> {
-        let mut points = Vec::new();
-        for ring in 0..16 {
-            let tan = libm::tanf((-15.0 + 2.0 * ring as f32).to_radians());
-            for step in -10..=10 {
-                let y = 0.02 * step as f32;
-                let z = range * tan;
-                if z + 0.65 >= bottom && z + 0.65 <= top {
-                    points.push(Point::new(range, y, z, 0.3));
-                }
-                if tan < 0.0 {
-                    // Beside the column, the ring reaches the ground.
-                    points.push(Point::new(0.65 / -tan, y + 1.0, -0.65, 0.1));
-                }
-                points.push(Point::new(-4.0, y, 4.0 * tan, 0.2));
-            }
-        }
-        points
-    }
-
-    #[test]
-    fn a_person_too_close_to_show_their_height_is_still_person_sized() {
-        // The priors' frame here is the scan's: the LiDAR at its origin.
-        let sensor = Point::new(0.0, 0.0, 0.0, 0.0);
-        let at = [1.6, 0.0, -0.2];
-        // 1.6 m away the rings span 0.22–1.08 m of a 1.7 m person: 0.86 m.
-        let person = vlp16_scan(1.6, 0.0, 1.7);
-        let sight = Sight::of(&person).from(&sensor);
-        assert!(
-            (sight.visible_height(&at) - 0.857).abs() < 0.01,
-            "{sight:?}"
-        );
-        let unbounded = Sight::UNBOUNDED;
-        assert!(
-            !person_sized(&person, &at, 0.0, &unbounded),
-            "shorter than a person"
-        );
-        assert!(person_sized(&person, &at, 0.0, &sight));
-        assert!(person_tall(&person, &at, 0.0, &sight));
-        // Low clutter is no taller for being close.
-        let low = vlp16_scan(1.6, 0.0, 0.6);
-        let low_sight = Sight::of(&low).from(&sensor);
-        assert_eq!(low_sight, sight, "the tree shows the top of the band");
-        assert!(!person_sized(&low, &at, 0.0, &low_sight));
-        // Farther away the band outgrows a person: the least height is a person's again.
-        let far = [6.0, 0.0, -0.2];
-        assert_eq!(sight.least_height(&far), PRIOR_HEIGHT.0);
-    }
-
     #[test]
     fn a_sight_of_nothing_limits_nothing() {
         assert_eq!(Sight::of(&[]), Sight::UNBOUNDED);
