@@ -299,7 +299,8 @@ impl PvTracker<'_, '_> {
             self.held = 0;
         }
 
-        let found = best.filter(|_| accepted).and_then(|p| {
+        // A held scan ignores the winner: no ground lookup for it.
+        let found = best.filter(|_| accepted && held.is_none()).and_then(|p| {
             let z = match ground_under(crop, &p.center) {
                 Some(ground) if ablation.priors => ground + 0.5 * t.bbox.h,
                 _ => p.center[2],
