@@ -360,7 +360,7 @@ fn anti_shake_grows_the_region_to_refind_the_person() {
 }
 
 /// The heading follows the walking direction by `walk_gain` (here 1: all the way), from the
-/// mean step of the confident boxes so far; with gain 0 (and `yaw_gain` 0) it never moves.
+/// velocity of the confident boxes so far; with gain 0 (and `yaw_gain` 0) it never moves.
 #[test]
 fn heading_turns_toward_the_walking_direction() {
     let setup = Setup::new(26);
