@@ -122,10 +122,10 @@ pub const BLEND_FLOOR: f32 = 0.5;
 /// (not the whole 2 m search region, so the camera crop stays in front of the camera down to
 /// about a metre of range), metres.
 pub const VIEW_OFFSET: f32 = 0.6;
-/// Share of the band of elevations a LiDAR covers at a proposal's range ([`crate::pvtrack::Sight`])
-/// that a full scan of a person there must span, where that is less than a person's least
-/// height ([`PRIOR_HEIGHT`]): the band's edges are rings, and a ring may pass over a head or
-/// below a knee.
+/// Share of the band of elevations a LiDAR covers at a proposal's range
+/// ([`crate::pvtrack::Sight`]) that a full scan of a person there must span, where that is less
+/// than a person's least height ([`PRIOR_HEIGHT`]): the band's edges are rings, and a ring may
+/// pass over a head or below a knee.
 pub const PRIOR_VISIBLE_SHARE: f32 = 0.8;
 /// Returns horizontally nearer the LiDAR than this say nothing of its band of elevations
 /// (the mast, the robot's own body), metres.

@@ -10,8 +10,8 @@ use crate::config::*;
 /// away), so no one there can show a person's height.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sight {
-    /// The LiDAR, in the frame of the points the priors look at (z up).
-    sensor: [f32; 3],
+    /// The LiDAR's horizontal place in the frame of the points the priors look at (z up).
+    sensor: [f32; 2],
     /// Tangents of the lowest and the highest elevation of a return.
     tan_low: f32,
     tan_high: f32,
@@ -20,7 +20,7 @@ pub struct Sight {
 impl Sight {
     /// No limit on what the LiDAR sees: every full scan of a person shows their height.
     pub const UNBOUNDED: Self = Self {
-        sensor: [0.0; 3],
+        sensor: [0.0; 2],
         tan_low: f32::NEG_INFINITY,
         tan_high: f32::INFINITY,
     };
@@ -45,16 +45,16 @@ impl Sight {
             return Self::UNBOUNDED;
         }
         Self {
-            sensor: [0.0; 3],
+            sensor: [0.0; 2],
             tan_low,
             tan_high,
         }
     }
 
-    /// The same band with the LiDAR at `sensor` (the frame the priors look at, z up).
-    pub fn from(self, sensor: &Point) -> Self {
+    /// The same band seen from `sensor` (the LiDAR in the frame the priors look at, z up).
+    pub fn seen_from(self, sensor: &Point) -> Self {
         Self {
-            sensor: [sensor.x, sensor.y, sensor.z],
+            sensor: [sensor.x, sensor.y],
             ..self
         }
     }
@@ -82,8 +82,7 @@ impl Sight {
 /// frame) in a [`PRIOR_WINDOW`] footprint around `center`, above the local ground (the lowest
 /// point of their third of the window plus [`PRIOR_GROUND_CLEARANCE`], when the column is
 /// person-tall) and below a person's height over it, and as tall as a person there can show in
-/// `sight`. Partial scans (few points) only have to respect the upper
-/// limits.
+/// `sight`. Partial scans (few points) only have to respect the upper limits.
 pub fn person_sized(crop: &[Point], center: &[f32; 3], yaw: f32, sight: &Sight) -> bool {
     Support::measure(crop, center, yaw)
         .is_some_and(|s| s.fits_footprint() && s.fits_height(sight.least_height(center)))

@@ -249,7 +249,7 @@ impl PvTracker<'_, '_> {
         let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&to_local);
         // Only the priors look at it: the pass over the scan only when they are on.
         let sight = if ablation.priors {
-            Sight::of(frame.points).from(&sensor)
+            Sight::of(frame.points).seen_from(&sensor)
         } else {
             Sight::UNBOUNDED
         };
