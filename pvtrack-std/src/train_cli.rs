@@ -47,6 +47,14 @@ pub struct TrainArgs {
     /// Continue from the checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Start from this model's weights instead of a random initialisation: a fine-tune, e.g. of
+    /// the shipped model on your own robot's recordings.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Train only the parameters whose names start with this (repeatable; `video.` is the
+    /// video branch); the others keep the values they start with. Default: every parameter.
+    #[arg(long = "train-only")]
+    pub train_only: Vec<String>,
     /// Epochs.
     #[arg(long, default_value_t = 12)]
     pub epochs: usize,
@@ -256,6 +264,8 @@ pub fn run_train(args: &TrainArgs) -> Result<(), Box<dyn std::error::Error>> {
             .clone()
             .unwrap_or_else(|| args.out.with_extension("ckpt")),
         resume: args.resume,
+        init: args.init.clone(),
+        train_only: args.train_only.clone(),
         mirror: args.mirror,
         distractor: args.distractor,
     };

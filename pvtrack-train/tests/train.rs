@@ -68,6 +68,8 @@ fn config(dir: &std::path::Path, epochs: usize, batch: usize, lr: f64) -> TrainC
         out: dir.join("model.pvw"),
         checkpoint: dir.join("model.ckpt"),
         resume: false,
+        init: None,
+        train_only: Vec::new(),
         mirror: 0.0,
         distractor: 0.0,
     }
@@ -260,4 +262,66 @@ fn a_corrupt_checkpoint_is_refused() {
     )
     .unwrap_err();
     assert!(matches!(err, TrainError::NoSamples), "{err}");
+}
+
+#[test]
+fn a_fine_tune_moves_only_the_part_it_trains() {
+    let t = [tracklet(3, 0.1)];
+    let start = tempfile::tempdir().unwrap();
+    train(
+        &t,
+        &[],
+        &config(start.path(), 1, 2, 1e-3),
+        &mut |_, _, _| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    let init = start.path().join("model.pvw");
+
+    let tuned = tempfile::tempdir().unwrap();
+    let tune = TrainConfig {
+        init: Some(init.clone()),
+        train_only: vec!["hpn.".into()],
+        ..config(tuned.path(), 1, 2, 1e-3)
+    };
+    train(&t, &[], &tune, &mut |_, _, _| {}, &mut |_| {}).unwrap();
+
+    let read = |path: &std::path::Path| {
+        let p = Parameters::from_container(&std::fs::read(path).unwrap()).unwrap();
+        p.named()
+            .iter()
+            .map(|(name, var)| {
+                let values: Vec<f32> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+                (name.clone(), values)
+            })
+            .collect::<Vec<_>>()
+    };
+    let (before, after) = (read(&init), read(&tuned.path().join("model.pvw")));
+    let mut moved = 0;
+    for ((name, a), (_, b)) in before.iter().zip(&after) {
+        if name.starts_with("hpn.") {
+            moved += usize::from(a != b);
+        } else {
+            assert!(a == b, "{name} moved");
+        }
+    }
+    assert!(moved > 0, "the HPN learned nothing");
+
+    // Starting weights that are missing or corrupt are typed errors naming the file.
+    let missing = TrainConfig {
+        init: Some(start.path().join("no-such.pvw")),
+        ..tune.clone()
+    };
+    let err = train(&t, &[], &missing, &mut |_, _, _| {}, &mut |_| {}).unwrap_err();
+    assert!(matches!(err, TrainError::Io { .. }), "{err}");
+    let mut bytes = std::fs::read(&init).unwrap();
+    bytes[40] ^= 0xff;
+    let corrupt = start.path().join("corrupt.pvw");
+    std::fs::write(&corrupt, bytes).unwrap();
+    let bad = TrainConfig {
+        init: Some(corrupt),
+        ..tune
+    };
+    let err = train(&t, &[], &bad, &mut |_, _, _| {}, &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("corrupt.pvw"), "{err}");
 }

@@ -17,6 +17,8 @@ const EPSILON: f64 = 1e-8;
 pub struct Adam {
     vars: Vec<(String, Var, Tensor, Tensor)>,
     steps: u64,
+    /// Only parameters whose names start with one of these move (empty: every parameter).
+    trained: Vec<String>,
 }
 
 /// What a checkpoint stores of the optimiser: per parameter name, both moments.
@@ -39,7 +41,22 @@ impl Adam {
                 Ok((name.clone(), var.clone(), zeros.clone(), zeros))
             })
             .collect::<Result<_, candle_core::Error>>()?;
-        Ok(Self { vars, steps: 0 })
+        Ok(Self {
+            vars,
+            steps: 0,
+            trained: Vec::new(),
+        })
+    }
+
+    /// Moves only the parameters whose names start with one of `prefixes` (a fine-tune of part
+    /// of the network); the others keep their values. Empty: every parameter moves.
+    pub fn train_only(mut self, prefixes: &[String]) -> Self {
+        self.trained = prefixes.to_vec();
+        self
+    }
+
+    fn is_trained(&self, name: &str) -> bool {
+        self.trained.is_empty() || self.trained.iter().any(|p| name.starts_with(p.as_str()))
     }
 
     /// One step of size `lr` along `grads` (parameters without a gradient stay put).
@@ -47,8 +64,9 @@ impl Adam {
         self.steps += 1;
         let t = self.steps as i32;
         let (scale_m, scale_v) = (1.0 / (1.0 - BETA1.powi(t)), 1.0 / (1.0 - BETA2.powi(t)));
-        for (_, var, m, v) in &mut self.vars {
-            let Some(g) = grads.get(var.as_tensor()) else {
+        let trained: Vec<bool> = self.vars.iter().map(|(n, ..)| self.is_trained(n)).collect();
+        for ((_, var, m, v), trained) in self.vars.iter_mut().zip(trained) {
+            let Some(g) = grads.get(var.as_tensor()).filter(|_| trained) else {
                 continue;
             };
             *m = ((&*m * BETA1)? + (g * (1.0 - BETA1))?)?;

@@ -41,6 +41,12 @@ pub struct TrainConfig {
     pub checkpoint: PathBuf,
     /// Continue from `checkpoint` if it exists.
     pub resume: bool,
+    /// Start from these weights instead of the random initialisation (a fine-tune): a weights
+    /// container this build loads. A checkpoint resumed takes precedence.
+    pub init: Option<PathBuf>,
+    /// Train only the parameters whose names start with one of these (`"video."`: the video
+    /// branch); the others keep their values. Empty: every parameter.
+    pub train_only: Vec<String>,
     /// Probability that a training sample is mirrored left-right (`Augment::mirror`).
     pub mirror: f32,
     /// Probability that a training sample gets a pasted neighbour (`Augment::distractor`).
@@ -272,13 +278,22 @@ pub fn train(
     let (net, mut adam, first_epoch, mut best) = match resumed {
         Some(c) => {
             let net = CandleNetwork::from_container(&c.weights)?;
-            let mut adam = Adam::new(net.parameters())?;
+            let mut adam = Adam::new(net.parameters())?.train_only(&config.train_only);
             adam.restore(c.adam)?;
             (net, adam, c.epochs_done, c.best_validation)
         }
         None => {
-            let net = CandleNetwork::new(Parameters::random(config.seed)?)?;
-            let adam = Adam::new(net.parameters())?;
+            let parameters = match &config.init {
+                Some(path) => {
+                    let bytes = std::fs::read(path).map_err(|e| TrainError::io(path, e))?;
+                    Parameters::from_container(&bytes).map_err(|e| {
+                        TrainError::Network(format!("starting weights {}: {e:?}", path.display()))
+                    })?
+                }
+                None => Parameters::random(config.seed)?,
+            };
+            let net = CandleNetwork::new(parameters)?;
+            let adam = Adam::new(net.parameters())?.train_only(&config.train_only);
             (net, adam, 0, f32::INFINITY)
         }
     };
