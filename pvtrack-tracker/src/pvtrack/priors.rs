@@ -32,22 +32,27 @@ impl Sight {
     /// [`SIGHT_MIN_RANGE`] of the LiDAR horizontally, and returns not finite, say nothing of
     /// it; with none left, unbounded.
     pub fn of(scan: &[Point]) -> Self {
-        let (mut tan_low, mut tan_high) = (f32::INFINITY, f32::NEG_INFINITY);
+        // The signed square of each tangent, z·|z| / range², orders returns as the tangent
+        // does without a square root per return (a software one in the firmware); the root
+        // is taken of the two extremes only.
+        let (mut low, mut high) = (f32::INFINITY, f32::NEG_INFINITY);
+        let min_range2 = SIGHT_MIN_RANGE * SIGHT_MIN_RANGE;
         for p in scan {
-            let range = libm::sqrtf(p.x * p.x + p.y * p.y);
-            let tan = p.z / range;
-            if range.is_finite() && range >= SIGHT_MIN_RANGE && tan.is_finite() {
-                tan_low = tan_low.min(tan);
-                tan_high = tan_high.max(tan);
+            let range2 = p.x * p.x + p.y * p.y;
+            let signed2 = p.z * libm::fabsf(p.z) / range2;
+            if range2.is_finite() && range2 >= min_range2 && signed2.is_finite() {
+                low = low.min(signed2);
+                high = high.max(signed2);
             }
         }
-        if tan_low > tan_high {
+        if low > high {
             return Self::UNBOUNDED;
         }
+        let tangent = |signed2: f32| libm::copysignf(libm::sqrtf(libm::fabsf(signed2)), signed2);
         Self {
             sensor: [0.0; 2],
-            tan_low,
-            tan_high,
+            tan_low: tangent(low),
+            tan_high: tangent(high),
         }
     }
 
