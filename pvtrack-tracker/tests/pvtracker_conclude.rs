@@ -1,6 +1,7 @@
 //! The last stage's choices, driven by hand-made proposals through `PvTracker::conclude` (the
 //! network's own proposals, from seeded weights, land anywhere): a neighbour beside the person
-//! no longer fails every proposal on them, a found centre takes part of the way from the
+//! no longer fails every proposal on them, even when they walk faster than the exemption's
+//! radius per scan, a found centre takes part of the way from the
 //! paced prediction, the range offset moves it away from the sensor, and a person too close
 //! for the LiDAR to show their height still passes the size priors.
 
@@ -220,4 +221,67 @@ fn a_person_too_close_for_the_lidar_to_show_their_height_is_still_found() {
     assert!((out[0].bbox.center[0] - 1.65).abs() < 1e-4, "{out:?}");
     let out = conclude_from(RAW, first, &low, &[&[on_person]]);
     assert_eq!(out[0].state, TrackState::Compensating, "{out:?}");
+}
+
+/// As [`conclude_from`], with each scan's own points.
+fn conclude_moving(
+    config: PvTrackerConfig,
+    first: Box3,
+    scans: &[(Vec<Point>, Vec<Proposal>)],
+) -> Vec<TrackOutput> {
+    let (buf, len) = seeded_weights(5);
+    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
+    let mut storage = Box::new(PvStorage::new());
+    let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
+    fn frame(points: &[Point], t: u64) -> Frame<'_> {
+        Frame {
+            points,
+            image: None,
+            calib: None,
+            timestamp_us: t * 100_000,
+        }
+    }
+    let start = scene(first.center[0], &PERSON);
+    tracker.init(&frame(&start, 0), first).unwrap();
+    let mut outputs = Vec::new();
+    for (t, (points, given)) in scans.iter().enumerate() {
+        let now = frame(points, t as u64 + 1);
+        let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
+        outputs.push(tracker.conclude(&now, &prepared, &proposals(given)));
+    }
+    outputs
+}
+
+#[test]
+fn the_exemption_follows_a_fast_walker_past_their_last_position() {
+    // Someone jogging at 2.8 m/s leaves their last position by 0.28 m a scan, more than the
+    // exemption's 0.25 m. Alone for four scans, then a neighbour jogs beside them.
+    let step = 0.28;
+    let scans: Vec<(Vec<Point>, Vec<Proposal>)> = (1..=8)
+        .map(|k| {
+            let x = 6.0 + step * k as f32;
+            let people: &[f32] = if k <= 4 { &PERSON } else { &PAIR };
+            // Region frame: centred on the last answer, one step behind the person.
+            let mut given = vec![proposal(step, 0.0, 0.9)];
+            if k > 4 {
+                given.push(proposal(step, 0.875, 0.8));
+            }
+            (scene(x, people), given)
+        })
+        .collect();
+    let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
+    let out = conclude_moving(RAW, first, &scans);
+    // Where the pace puts them, the proposal on the person passes by height, as it would
+    // standing still; measured from where they were, it would have to be person-sized, fail
+    // with the neighbour in the window, and the answer would jump to the neighbour.
+    for (k, o) in out.iter().enumerate() {
+        let x = 6.0 + step * (k + 1) as f32;
+        assert_eq!(o.state, TrackState::Tracking, "scan {}: {o:?}", k + 1);
+        let [cx, cy, _] = o.bbox.center;
+        assert!(
+            (cx - x).abs() < 1e-3 && cy.abs() < 1e-3,
+            "scan {}: {o:?}",
+            k + 1
+        );
+    }
 }

@@ -81,14 +81,17 @@ pub struct PvTrackerConfig {
     /// person or on the neighbour (ten points), and a wide blend pulls the centre toward the
     /// neighbour's proposals.
     pub blend_radius: f32,
-    /// A proposal within this distance of where the person was (the region's centre, metres)
-    /// passes the size priors by height alone ([`person_tall`], not [`person_sized`]): someone
-    /// walking beside the person puts both in the priors' window, too wide for one, and every
-    /// proposal on the target failed while those on the neighbour passed. Measured with the
-    /// shipped model, mean of six runs (as is and `--perturb 1e-5` seeds 1–5), KITTI-resim
-    /// scene 17 / the 21 robot validation scenes: 0 m 54.4 / 68.0, 0.15 m 58.0 / 68.5, 0.2 m
-    /// 59.1 / 68.8, 0.25 m 59.3 / 68.9, 0.3 m 58.6 / 69.0, 0.4 m 58.5 / 69.1 (before
-    /// `centre_gain` and `min_image_contrast`). A wall this near the last position passes too.
+    /// A proposal within this distance (metres) of where the recent pace puts the person passes
+    /// the size priors by height alone ([`person_tall`], not [`person_sized`]): someone walking
+    /// beside the person puts both in the priors' window, too wide for one, and every proposal
+    /// on the target failed while those on the neighbour passed. Measured with the shipped
+    /// model, mean of six runs (as is and `--perturb 1e-5` seeds 1–5), KITTI-resim scene 17 /
+    /// the 21 robot validation scenes, around the last position (before `centre_gain` and
+    /// `min_image_contrast`): 0 m 54.4 / 68.0, 0.15 m 58.0 / 68.5, 0.2 m 59.1 / 68.8, 0.25 m
+    /// 59.3 / 68.9, 0.3 m 58.6 / 69.0, 0.4 m 58.5 / 69.1. Around the paced place instead (a
+    /// walker leaves the last position by a step a scan): 75.2 (74.4–75.7) / 73.6 → 75.2
+    /// (74.9–75.6) / 74.1, held-out seeds 4–6 72.9 → 73.4; 0.2 m 75.2 / 74.0, 0.3 m 75.3 / 74.1.
+    /// A wall this near passes too.
     pub footprint_exempt_radius: f32,
     /// How much of the gap between where the recent pace puts a found person and the network's
     /// centre the answer takes (1: the network's centre as it is). The network's centre
@@ -107,9 +110,10 @@ pub struct PvTrackerConfig {
     /// Metres the found centre moves away from the sensor, along the horizontal line from the LiDAR
     /// to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the shipped
     /// model's centre sits short of the true one along that line: 3.4 cm over the 14 robot training
-    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.028 m
-    /// with the loop's other defaults (`models/calibrate.log`; 0.029 m before the pace spanned
-    /// time and the priors the LiDAR's sight, 0.030 m before the partial-occlusion lean on the
+    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.029 m
+    /// with the loop's other defaults (`models/calibrate.log`; 0.028 m before the footprint
+    /// exemption followed the pace, 0.029 m before the pace spanned time and the priors the
+    /// LiDAR's sight, 0.030 m before the partial-occlusion lean on the
     /// pace, 0.027 m with the blend radius 0.4 m). The KITTI-resim training scenes are
     /// left out of the fit: their car drives and no odometry says so, and the lag adds up to 11 cm
     /// of lean the other way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with
@@ -117,8 +121,9 @@ pub struct PvTrackerConfig {
     /// 62.4 / 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 / 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 /
     /// 70.6; with the occlusion hold and blend radius 0.3 m: 0.027 → 74.1 / 72.5, 0.030 → 72.4 /
     /// 72.3 (one of the six draws loses KITTI-resim's track 7 at its occlusion); with the partial
-    /// occlusion lean: 0.029 → 75.2 / 72.7, 0.030 → 75.3 / 72.6; with the defaults: 0.028 →
-    /// 75.2 / 73.6, 0.029 → 75.4 / 73.6 (the fit on the training folders decides, not these).
+    /// occlusion lean: 0.029 → 75.2 / 72.7, 0.030 → 75.3 / 72.6; with the pace over time and
+    /// the sight: 0.028 → 75.2 / 73.6, 0.029 → 75.4 / 73.6; with the defaults: 0.028 → 75.2 /
+    /// 74.1, 0.029 → 75.6 / 74.0 (the fit on the training folders decides, not these).
     pub range_offset: f32,
     /// While the person is hidden where their pace puts them (fewer returns there than
     /// usual, [`occlusion::thinned`], and returns in front of it along the same lines of
@@ -149,7 +154,7 @@ impl PvTrackerConfig {
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
         min_image_contrast: 16.0,
-        range_offset: 0.028,
+        range_offset: 0.029,
         occlusion_radius: 0.3,
     };
 }

@@ -241,11 +241,14 @@ impl PvTracker<'_, '_> {
                 .total_cmp(&proposals[a].score)
                 .then(a.cmp(&b))
         });
-        // The region is centred where the person was: near that, a neighbour beside them may
-        // widen the support (see `PvTrackerConfig::footprint_exempt_radius`).
+        // Where the pace puts the person: near that, a neighbour beside them may widen the
+        // support (see `PvTrackerConfig::footprint_exempt_radius`).
         let exempt = self.config.footprint_exempt_radius;
         let crop = &self.buf.crop[..cropped];
         let to_local = local_to_sensor.inverse();
+        let paced = self.paced(&t, dt);
+        let paced_local = in_region(&paced, &to_local);
+        let [px, py, _] = paced_local.center;
         let sensor = Point::new(0.0, 0.0, 0.0, 0.0).transformed(&to_local);
         // Only the priors look at it: the pass over the scan only when they are on.
         let sight = if ablation.priors {
@@ -254,7 +257,8 @@ impl PvTracker<'_, '_> {
             Sight::UNBOUNDED
         };
         let best = order.iter().map(|&i| proposals[i]).find(|p| {
-            let distance2 = p.center[0] * p.center[0] + p.center[1] * p.center[1];
+            let (dx, dy) = (p.center[0] - px, p.center[1] - py);
+            let distance2 = dx * dx + dy * dy;
             // NaN or a non-positive radius exempts nothing.
             let near = exempt > 0.0 && distance2 <= exempt * exempt;
             match (ablation.priors, near) {
@@ -272,10 +276,8 @@ impl PvTracker<'_, '_> {
             Some(_) => true,
             None => false,
         };
-        // Where the pace puts the person, and how many of their returns are there if
-        // something in front hides them.
-        let paced = self.paced(&t, dt);
-        let paced_local = in_region(&paced, &to_local);
+        // How many of the person's returns are where the pace puts them, if something in
+        // front hides them.
         let hidden = match best {
             Some(_) if accepted && ablation.anti_shake => {
                 self.hidden_at(frame, crop, &paced, &paced_local)
