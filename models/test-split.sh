@@ -18,12 +18,12 @@ echo "points only | $("$HERE/mean-of-six.sh" "$WORK" "$SHIPPED" --ablate no-imag
 line="baseline | $(printf '%.1f' "$($P eval --data "$WORK/kitti-val" --scenes 17 --tracker baseline --json | jq .success)") |"
 total=0
 for sc in open-field slope grove corridor crowd-crossing night stairs; do
-  sum=0
+  sum=0 n=0
   for seed in $SEEDS; do
     s=$($P eval --data "$WORK/val2/robot-$sc-$seed" --scenes 0 --tracker baseline --json | jq .success)
-    sum=$(echo "$sum + $s" | bc -l)
+    sum=$(echo "$sum + $s" | bc -l) n=$((n + 1))
   done
-  mean=$(echo "$sum / 3" | bc -l)
+  mean=$(echo "$sum / $n" | bc -l)
   total=$(echo "$total + $mean / 7" | bc -l)
   line="$line $(printf '%.1f' "$mean")"
 done

@@ -67,20 +67,38 @@ fn conclude_from(
     points: &[Point],
     scans: &[&[Proposal]],
 ) -> Vec<TrackOutput> {
+    conclude_each(
+        config,
+        first,
+        points,
+        scans.iter().map(|given| (points, *given)),
+    )
+}
+
+/// Starts on `first` in a scan of `start` and concludes one scan per `(points, proposals)`,
+/// 0.1 s apart; the outputs.
+fn conclude_each<'a>(
+    config: PvTrackerConfig,
+    first: Box3,
+    start: &[Point],
+    scans: impl Iterator<Item = (&'a [Point], &'a [Proposal])>,
+) -> Vec<TrackOutput> {
     let (buf, len) = seeded_weights(5);
     let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
     let mut storage = Box::new(PvStorage::new());
     let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
-    let frame = |t: u64| Frame {
-        points,
-        image: None,
-        calib: None,
-        timestamp_us: t * 100_000,
-    };
-    tracker.init(&frame(0), first).unwrap();
+    fn frame(points: &[Point], t: u64) -> Frame<'_> {
+        Frame {
+            points,
+            image: None,
+            calib: None,
+            timestamp_us: t * 100_000,
+        }
+    }
+    tracker.init(&frame(start, 0), first).unwrap();
     let mut outputs = Vec::new();
-    for (t, given) in scans.iter().enumerate() {
-        let now = frame(t as u64 + 1);
+    for (t, (points, given)) in scans.enumerate() {
+        let now = frame(points, t as u64 + 1);
         let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
         outputs.push(tracker.conclude(&now, &prepared, &proposals(given)));
     }
@@ -223,35 +241,6 @@ fn a_person_too_close_for_the_lidar_to_show_their_height_is_still_found() {
     assert_eq!(out[0].state, TrackState::Compensating, "{out:?}");
 }
 
-/// As [`conclude_from`], with each scan's own points.
-fn conclude_moving(
-    config: PvTrackerConfig,
-    first: Box3,
-    scans: &[(Vec<Point>, Vec<Proposal>)],
-) -> Vec<TrackOutput> {
-    let (buf, len) = seeded_weights(5);
-    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
-    let mut storage = Box::new(PvStorage::new());
-    let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
-    fn frame(points: &[Point], t: u64) -> Frame<'_> {
-        Frame {
-            points,
-            image: None,
-            calib: None,
-            timestamp_us: t * 100_000,
-        }
-    }
-    let start = scene(first.center[0], &PERSON);
-    tracker.init(&frame(&start, 0), first).unwrap();
-    let mut outputs = Vec::new();
-    for (t, (points, given)) in scans.iter().enumerate() {
-        let now = frame(points, t as u64 + 1);
-        let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
-        outputs.push(tracker.conclude(&now, &prepared, &proposals(given)));
-    }
-    outputs
-}
-
 #[test]
 fn the_exemption_follows_a_fast_walker_past_their_last_position() {
     // Someone jogging at 2.8 m/s leaves their last position by 0.28 m a scan, more than the
@@ -270,7 +259,9 @@ fn the_exemption_follows_a_fast_walker_past_their_last_position() {
         })
         .collect();
     let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
-    let out = conclude_moving(RAW, first, &scans);
+    let start = scene(first.center[0], &PERSON);
+    let each = scans.iter().map(|(p, g)| (p.as_slice(), g.as_slice()));
+    let out = conclude_each(RAW, first, &start, each);
     // Where the pace puts them, the proposal on the person passes by height, as it would
     // standing still; measured from where they were, it would have to be person-sized, fail
     // with the neighbour in the window, and the answer would jump to the neighbour.

@@ -17,8 +17,8 @@ const EPSILON: f64 = 1e-8;
 pub struct Adam {
     vars: Vec<(String, Var, Tensor, Tensor)>,
     steps: u64,
-    /// Only parameters whose names start with one of these move (empty: every parameter).
-    trained: Vec<String>,
+    /// Per parameter (in `vars`' order), whether a step moves it.
+    moves: Vec<bool>,
 }
 
 /// What a checkpoint stores of the optimiser: per parameter name, both moments.
@@ -41,22 +41,21 @@ impl Adam {
                 Ok((name.clone(), var.clone(), zeros.clone(), zeros))
             })
             .collect::<Result<_, candle_core::Error>>()?;
+        let moves = vec![true; parameters.named().len()];
         Ok(Self {
             vars,
             steps: 0,
-            trained: Vec::new(),
+            moves,
         })
     }
 
     /// Moves only the parameters whose names start with one of `prefixes` (a fine-tune of part
     /// of the network); the others keep their values. Empty: every parameter moves.
     pub fn train_only(mut self, prefixes: &[String]) -> Self {
-        self.trained = prefixes.to_vec();
+        for ((name, ..), moves) in self.vars.iter().zip(&mut self.moves) {
+            *moves = prefixes.is_empty() || prefixes.iter().any(|p| name.starts_with(p.as_str()));
+        }
         self
-    }
-
-    fn is_trained(&self, name: &str) -> bool {
-        self.trained.is_empty() || self.trained.iter().any(|p| name.starts_with(p.as_str()))
     }
 
     /// One step of size `lr` along `grads` (parameters without a gradient stay put).
@@ -64,9 +63,8 @@ impl Adam {
         self.steps += 1;
         let t = self.steps as i32;
         let (scale_m, scale_v) = (1.0 / (1.0 - BETA1.powi(t)), 1.0 / (1.0 - BETA2.powi(t)));
-        let trained: Vec<bool> = self.vars.iter().map(|(n, ..)| self.is_trained(n)).collect();
-        for ((_, var, m, v), trained) in self.vars.iter_mut().zip(trained) {
-            let Some(g) = grads.get(var.as_tensor()).filter(|_| trained) else {
+        for ((_, var, m, v), &moves) in self.vars.iter_mut().zip(&self.moves) {
+            let Some(g) = grads.get(var.as_tensor()).filter(|_| moves) else {
                 continue;
             };
             *m = ((&*m * BETA1)? + (g * (1.0 - BETA1))?)?;
