@@ -8,13 +8,14 @@
 # Usage: models/draws.sh WORKDIR MODEL [EVAL OPTIONS...]   (WORKDIR/kitti-val as made by
 # models/train.sh; the robot scenes are simulated into WORKDIR/val/ and val2/ if missing).
 # SEEDS="4 5 6" takes other robot seeds (default "1 2 3", the validation scenes the loop was
-# tuned on; models/test-split.sh uses 4-6, which nothing was tuned on).
+# tuned on; models/test-split.sh uses 4-6, which nothing was tuned on). FIELD=off_target_frames
+# (or any number in the `--json` report) reports that instead of `success`.
 set -euo pipefail
 WORK=${1:?usage: models/draws.sh WORKDIR MODEL [EVAL OPTIONS...]}
 MODEL=${2:?usage: models/draws.sh WORKDIR MODEL [EVAL OPTIONS...]}
 shift 2
 REPO=$(cd "$(dirname "$0")/.." && pwd)
-export P=$REPO/target/release/pvtrack WORK MODEL OPTIONS="$*" SEEDS=${SEEDS:-1 2 3}
+export P=$REPO/target/release/pvtrack WORK MODEL OPTIONS="$*" SEEDS=${SEEDS:-1 2 3} FIELD=${FIELD:-success}
 # Seed 1's folder is WORKDIR/val/robot-S (models/evaluate.sh's), any other's val2/robot-S-N.
 scene() { if [ "$2" = 1 ]; then echo "$WORK/val/robot-$1"; else echo "$WORK/val2/robot-$1-$2"; fi; }
 export -f scene
@@ -28,12 +29,12 @@ one() { # draw (0: the model as it is)
   local extra=() line s sum
   [ "$1" != 0 ] && extra=(--perturb 1e-5 --perturb-seed "$1")
   # shellcheck disable=SC2086 # OPTIONS are words
-  line="$1 $($P eval --data "$WORK/kitti-val" --scenes 17 --tracker pvtrack --model "$MODEL" "${extra[@]}" $OPTIONS --json | jq .success)"
+  line="$1 $($P eval --data "$WORK/kitti-val" --scenes 17 --tracker pvtrack --model "$MODEL" "${extra[@]}" $OPTIONS --json | jq ".$FIELD")"
   for sc in open-field slope grove corridor crowd-crossing night stairs; do
     sum=0 n=0
     for seed in $SEEDS; do
       # shellcheck disable=SC2086
-      s=$($P eval --data "$(scene $sc $seed)" --scenes 0 --tracker pvtrack --model "$MODEL" "${extra[@]}" $OPTIONS --json | jq .success)
+      s=$($P eval --data "$(scene $sc $seed)" --scenes 0 --tracker pvtrack --model "$MODEL" "${extra[@]}" $OPTIONS --json | jq ".$FIELD")
       sum=$(echo "$sum + $s" | bc -l) n=$((n + 1))
     done
     line="$line $(echo "$sum / $n" | bc -l)"

@@ -20,9 +20,9 @@ run() { # name data scenes tracker [ablate]
   else
     $P eval --data "$2" --scenes "$3" --tracker pvtrack --model "$MODEL" ${5:+--ablate $5} --json > "$out"
   fi
-  jq -r --arg n "$1" '"\($n)\t\(.success*10|round/10)\t\(.precision*10|round/10)\t\(.lost_frames)\t\(.frames)\t\(.fps|round)"' "$out"
+  jq -r --arg n "$1" '"\($n)\t\(.success*10|round/10)\t\(.precision*10|round/10)\t\(.lost_frames)\t\(.off_target_frames)\t\(.frames)\t\(.fps|round)"' "$out"
 }
-echo -e "run\tsuccess\tprecision\tlost\tframes\tfps"
+echo -e "run\tsuccess\tprecision\tlost\toff\tframes\tfps"
 run kitti-pvtrack "$WORK/kitti-val" 17 pvtrack
 run kitti-points-only "$WORK/kitti-val" 17 pvtrack no-image
 run kitti-baseline "$WORK/kitti-val" 17 baseline

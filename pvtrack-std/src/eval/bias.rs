@@ -70,13 +70,14 @@ fn frame_error(previous: &Box3, answer: &Box3, truth: &Box3) -> Option<[f32; 3]>
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::kitti::{Category, Tracklet};
     use pvtrack_tracker::{TrackOutput, TrackState};
     use std::time::Duration;
 
-    fn person(x: f32, y: f32, yaw: f32) -> Box3 {
+    /// A pedestrian-sized box at (x, y) facing `yaw`.
+    pub(in crate::eval) fn person(x: f32, y: f32, yaw: f32) -> Box3 {
         Box3 {
             center: [x, y, -0.9],
             w: 0.6,
@@ -86,7 +87,8 @@ mod tests {
         }
     }
 
-    fn run(truth: Vec<Box3>, answers: Vec<Box3>) -> TrackletRun {
+    /// A run that answered `answers` (every one Tracking, confidence 1) to `truth`.
+    pub(in crate::eval) fn run(truth: Vec<Box3>, answers: Vec<Box3>) -> TrackletRun {
         TrackletRun {
             tracklet: Tracklet {
                 scene: 0,

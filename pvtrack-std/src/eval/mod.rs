@@ -333,20 +333,40 @@ pub fn run_tracklet(
     })
 }
 
-/// Scores one run: its OPE counters and its Lost frames.
-pub fn score(run: &TrackletRun) -> (Ope, usize) {
+/// One run's scores.
+#[derive(Clone, Debug)]
+pub struct RunScore {
+    /// The OPE counters.
+    pub ope: Ope,
+    /// Frames the tracker answered Lost (its own verdict).
+    pub lost: usize,
+    /// Frames whose box shares no volume with the person's (IoU 0, or no box at all): the
+    /// tracker has lost them whatever state it reports. This is VOT's failure; the given first
+    /// box is never one.
+    pub off_target: usize,
+}
+
+/// Scores one run: its OPE counters, its Lost frames and its frames off target.
+pub fn score(run: &TrackletRun) -> RunScore {
     let mut ope = Ope::new();
-    let mut lost = 0;
+    let (mut lost, mut off_target) = (0, 0);
     for (i, (gt, out)) in run.truth.iter().zip(&run.outputs).enumerate() {
         if i == 0 {
             // The given box: IoU 1 and distance 0 by definition, as Open3DSOT counts it.
             ope.add(1.0, 0.0);
         } else {
-            ope.add(iou_3d(&out.bbox, gt), center_distance(&out.bbox, gt));
+            let iou = iou_3d(&out.bbox, gt);
+            ope.add(iou, center_distance(&out.bbox, gt));
+            // A NaN overlap (a box that is not there) is off target too.
+            off_target += usize::from(iou.is_nan() || iou <= 0.0);
         }
         lost += usize::from(out.state == TrackState::Lost);
     }
-    (ope, lost)
+    RunScore {
+        ope,
+        lost,
+        off_target,
+    }
 }
 
 /// The tracking folder `data`; an object-detection folder is refused, naming `command`.
@@ -486,4 +506,26 @@ pub fn run_eval(args: &EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
         print!("{}", report.table());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bias::tests::{person, run};
+    use super::*;
+
+    #[test]
+    fn off_target_counts_the_boxes_that_miss_the_person_whatever_the_state() {
+        let truth: Vec<_> = (0..6).map(|i| person(8.0, 0.2 * i as f32, 0.0)).collect();
+        let mut answers = truth.clone();
+        answers[0].center[0] += 5.0; // the given box: never off target
+        answers[1].center[0] += 0.3; // overlapping: on target
+        answers[2].center[0] += 1.5; // beside the person, Tracking: off target
+        answers[3].center[2] = f32::NAN; // no box at all: off target
+        answers[4].center[0] += 0.79; // 1 cm of overlap along the 0.8 m length: on target
+        let mut r = run(truth, answers);
+        r.outputs[5].state = TrackState::Lost; // Lost on the person: Lost, not off target
+        let s = score(&r);
+        assert_eq!((s.lost, s.off_target), (1, 2));
+        assert_eq!(s.ope.frames(), 6);
+    }
 }

@@ -11,7 +11,7 @@ use pvtrack_tracker::TrackState;
 use serde::Serialize;
 
 use super::bias::{CentreBias, ON_TARGET};
-use super::{score, EvalArgs, TrackletRun};
+use super::{score, EvalArgs, RunScore, TrackletRun};
 use crate::kitti::{write_label_02, KittiError, Label, Rectification, TrackLabel, TrackingDir};
 
 /// One tracklet's scores.
@@ -29,6 +29,8 @@ pub struct TrackletReport {
     pub precision: f32,
     /// Frames the tracker answered Lost.
     pub lost_frames: usize,
+    /// Frames whose box does not touch the person (IoU 0), whatever the tracker answered.
+    pub off_target_frames: usize,
 }
 
 /// The whole evaluation.
@@ -50,6 +52,9 @@ pub struct EvalReport {
     pub frames: u32,
     /// Frames in state Lost.
     pub lost_frames: usize,
+    /// Frames whose box does not touch the person (IoU 0): the target lost in fact, whether or
+    /// not the tracker knew it.
+    pub off_target_frames: usize,
     /// Frames per second of tracker time alone (one thread's view: data
     /// loading and scoring excluded).
     pub fps: f64,
@@ -70,12 +75,17 @@ impl EvalReport {
     pub fn new(args: &EvalArgs, runs: &[TrackletRun], wall: Duration) -> Self {
         let mut pooled = Ope::new();
         let mut tracklets = Vec::new();
-        let mut lost_frames = 0;
+        let (mut lost_frames, mut off_target_frames) = (0, 0);
         let mut tracker_time = Duration::ZERO;
         for run in runs {
-            let (ope, lost) = score(run);
+            let RunScore {
+                ope,
+                lost,
+                off_target,
+            } = score(run);
             pooled.merge(&ope);
             lost_frames += lost;
+            off_target_frames += off_target;
             tracker_time += run.tracker_time;
             tracklets.push(TrackletReport {
                 scene: run.tracklet.scene,
@@ -84,6 +94,7 @@ impl EvalReport {
                 success: ope.success(),
                 precision: ope.precision(),
                 lost_frames: lost,
+                off_target_frames: off_target,
             });
         }
         let fps = pooled.frames() as f64 / tracker_time.as_secs_f64().max(1e-9);
@@ -96,6 +107,7 @@ impl EvalReport {
             precision: pooled.precision(),
             frames: pooled.frames(),
             lost_frames,
+            off_target_frames,
             fps,
             wall_seconds: wall.as_secs_f64(),
             success_curve: pooled.success_curve().to_vec(),
@@ -108,12 +120,18 @@ impl EvalReport {
     /// The report as aligned text tables.
     pub fn table(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "scene  track  frames  success  precision  lost");
+        let _ = writeln!(s, "scene  track  frames  success  precision  lost  off");
         for t in &self.tracklets {
             let _ = writeln!(
                 s,
-                "{:>5}  {:>5}  {:>6}  {:>7.1}  {:>9.1}  {:>4}",
-                t.scene, t.track_id, t.frames, t.success, t.precision, t.lost_frames
+                "{:>5}  {:>5}  {:>6}  {:>7.1}  {:>9.1}  {:>4}  {:>3}",
+                t.scene,
+                t.track_id,
+                t.frames,
+                t.success,
+                t.precision,
+                t.lost_frames,
+                t.off_target_frames
             );
         }
         let _ = writeln!(s);
@@ -129,6 +147,11 @@ impl EvalReport {
         let _ = writeln!(s, "Success    {:.1}", self.success);
         let _ = writeln!(s, "Precision  {:.1}", self.precision);
         let _ = writeln!(s, "Lost       {} frames", self.lost_frames);
+        let _ = writeln!(
+            s,
+            "off target {} frames (the box not touching the person)",
+            self.off_target_frames
+        );
         let _ = writeln!(
             s,
             "speed      {:.1} frames/s (tracker only, one thread), {:.1} s wall",
