@@ -177,7 +177,9 @@ pub fn parse_time(text: &str) -> Result<f64, String> {
         num(c.next().ok_or_else(bad)?)?,
     );
     let sec: f64 = c.next().ok_or_else(bad)?.parse().map_err(|_| bad())?;
-    let valid = (1..=12).contains(&mo)
+    // Four-digit years, as KITTI raw writes them: a longer one would overflow the seconds.
+    let valid = (0..=9999).contains(&y)
+        && (1..=12).contains(&mo)
         && (1..=31).contains(&da)
         && (0..24).contains(&h)
         && (0..60).contains(&mi)

@@ -104,4 +104,11 @@ fn time_parser_accepts_seconds_and_datetimes() {
     assert!(parse_time("inf").is_err());
     assert!(parse_time("2000-01-01").is_err());
     assert!(parse_time("").is_err());
+    // Found by fuzz/fuzz_targets/camera_time.rs: a year this long overflowed the seconds.
+    assert!(parse_time("2888888888011-09-2 13:02:25.1124615").is_err());
+    assert!(parse_time("-2000-01-01 00:00:00").is_err());
+    assert_eq!(
+        parse_time("9999-12-31 23:59:59").unwrap(),
+        253_402_300_799.0
+    );
 }
