@@ -110,9 +110,10 @@ pub struct PvTrackerConfig {
     /// Metres the found centre moves away from the sensor, along the horizontal line from the LiDAR
     /// to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the shipped
     /// model's centre sits short of the true one along that line: 3.4 cm over the 14 robot training
-    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.029 m
-    /// with the loop's other defaults (`models/calibrate.log`; 0.028 m before the footprint
-    /// exemption followed the pace, 0.029 m before the pace spanned time and the priors the
+    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.028 m
+    /// with the loop's other defaults (`models/calibrate.log`; 0.029 m before the view box
+    /// kept its margin until the region grows, 0.028 m before the footprint exemption followed
+    /// the pace, 0.029 m before the pace spanned time and the priors the
     /// LiDAR's sight, 0.030 m before the partial-occlusion lean on the
     /// pace, 0.027 m with the blend radius 0.4 m). The KITTI-resim training scenes are
     /// left out of the fit: their car drives and no odometry says so, and the lag adds up to 11 cm
@@ -123,7 +124,9 @@ pub struct PvTrackerConfig {
     /// 72.3 (one of the six draws loses KITTI-resim's track 7 at its occlusion); with the partial
     /// occlusion lean: 0.029 → 75.2 / 72.7, 0.030 → 75.3 / 72.6; with the pace over time and
     /// the sight: 0.028 → 75.2 / 73.6, 0.029 → 75.4 / 73.6; with the defaults: 0.028 → 75.2 /
-    /// 74.1, 0.029 → 75.6 / 74.0 (the fit on the training folders decides, not these).
+    /// 74.1, 0.029 → 75.6 / 74.0; with the view box's margin kept until the region grows:
+    /// 0.028 → 75.4 / 74.2, 0.029 → 75.5 / 74.1 (the fit on the training folders decides, not
+    /// these).
     pub range_offset: f32,
     /// While the person is hidden where their pace puts them (fewer returns there than
     /// usual, [`occlusion::thinned`], and returns in front of it along the same lines of
@@ -154,7 +157,7 @@ impl PvTrackerConfig {
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
         min_image_contrast: 16.0,
-        range_offset: 0.029,
+        range_offset: 0.028,
         occlusion_radius: 0.3,
     };
 }

@@ -123,8 +123,13 @@ impl PvTracker<'_, '_> {
         let cropped = crop_region(frame.points, &sensor_to_local, &region, &mut self.buf.crop);
 
         // The token grid's view box: the region less (SEARCH_OFFSET − VIEW_OFFSET) per face,
-        // or all of it while compensating (the grown region is where the person may be).
-        let shrink = if compensating {
+        // or all of it once compensation has grown the region (the grown region is where the
+        // person may be). Until it has, the network sees the view it was trained on: a view
+        // box of the whole ordinary region has tokens twice as coarse, and a person standing
+        // where the box was carried scored 0 there (crowd-crossing seed 6, track 7).
+        let grown =
+            compensating && (region.l > normal.l || region.w > normal.w || region.h > normal.h);
+        let shrink = if grown {
             0.0
         } else {
             2.0 * (SEARCH_OFFSET - VIEW_OFFSET)
