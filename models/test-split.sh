@@ -5,13 +5,15 @@
 # classical baseline one run per scene (it has no weights). Columns as models/mean-of-six.sh's;
 # the KITTI-resim column is scene 17 as always (KITTI has no held-out pedestrian scene here).
 # Usage: models/test-split.sh WORKDIR   (as for models/mean-of-six.sh). About 5 minutes.
+# SEEDS="7 8 9" runs another split: 4-6 were looked at once c46de87's fault was found on seed 6,
+# 7-9 were first run on that change (before and after it) and nothing was tuned on them.
 set -euo pipefail
 WORK=${1:?usage: models/test-split.sh WORKDIR}
 HERE=$(cd "$(dirname "$0")" && pwd)
 REPO=$(cd "$HERE/.." && pwd)
 P=$REPO/target/release/pvtrack
 SHIPPED=$HERE/pvtrack.pvw
-export SEEDS="4 5 6"
+export SEEDS=${SEEDS:-4 5 6}
 echo "row | KITTI-resim 17 (range) | open-field slope grove corridor crowd-crossing night stairs | robot mean"
 echo "PVTrack | $("$HERE/mean-of-six.sh" "$WORK" "$SHIPPED")"
 echo "points only | $("$HERE/mean-of-six.sh" "$WORK" "$SHIPPED" --ablate no-image)"
