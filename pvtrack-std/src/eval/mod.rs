@@ -169,6 +169,10 @@ pub struct EvalArgs {
     /// Stop after this many tracklets (for quick looks).
     #[arg(long)]
     pub limit: Option<usize>,
+    /// Withhold the robot's odometry (`odometry/SSSS.txt`) from the tracker, as when its IMU
+    /// and wheel feed is down: no ego-motion and no levelling of the scan.
+    #[arg(long)]
+    pub no_odometry: bool,
 }
 
 impl EvalArgs {
@@ -198,6 +202,7 @@ impl EvalArgs {
             results: None,
             render: None,
             limit: None,
+            no_odometry: false,
         }
     }
 }
@@ -226,7 +231,11 @@ fn run_tracklet_with(
     match (args.tracker, model) {
         (TrackerKind::Baseline, _) => {
             let mut tracker = Box::new(BaselineTracker::new(BaselineConfig::default()));
-            Ok(run_tracklet(dir, calib, tracklet, tracker.as_mut(), false)?)
+            let feeds = Feeds {
+                image: false,
+                odometry: !args.no_odometry,
+            };
+            Ok(run_tracklet(dir, calib, tracklet, tracker.as_mut(), feeds)?)
         }
         (TrackerKind::Pvtrack, Some(model)) => {
             let network = model.network().map_err(|e| e.to_string())?;
@@ -257,38 +266,48 @@ fn run_tracklet_with(
                 config.occlusion_radius = radius;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
-            Ok(run_tracklet(
-                dir,
-                calib,
-                tracklet,
-                tracker.as_mut(),
-                config.ablation.image,
-            )?)
+            let feeds = Feeds {
+                image: config.ablation.image,
+                odometry: !args.no_odometry,
+            };
+            Ok(run_tracklet(dir, calib, tracklet, tracker.as_mut(), feeds)?)
         }
         (TrackerKind::Pvtrack, None) => Err("the PVTrack tracker needs a model".into()),
     }
 }
 
+/// What a tracklet's scans come with, where the folder has it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Feeds {
+    /// Each scan's camera frame (`image_02`).
+    pub image: bool,
+    /// The robot's odometry (`odometry/SSSS.txt`).
+    pub odometry: bool,
+}
+
 /// Runs one tracklet through `tracker` (freshly made): init on the first
-/// labelled scan, update on each following one. With `with_image`, each
-/// scan comes with its camera frame (`image_02`) when the folder has one;
-/// the robot's odometry comes from `odometry/SSSS.txt` when there is one.
+/// labelled scan, update on each following one, each scan with what `feeds`
+/// asks for and the folder has.
 pub fn run_tracklet(
     dir: &TrackingDir,
     calib: &Calib,
     tracklet: &Tracklet,
     tracker: &mut dyn SingleTracker,
-    with_image: bool,
+    feeds: Feeds,
 ) -> Result<TrackletRun, KittiError> {
     let mut truth = Vec::with_capacity(tracklet.frames.len());
     let mut outputs = Vec::with_capacity(tracklet.frames.len());
     let mut tracker_time = Duration::ZERO;
-    let odometry = read_odometry(&dir.odometry_path(tracklet.scene))?;
+    let odometry = if feeds.odometry {
+        read_odometry(&dir.odometry_path(tracklet.scene))?
+    } else {
+        OdometryLog::new()
+    };
     for (i, label) in tracklet.frames.iter().enumerate() {
         let gt = label.label.to_lidar_box(calib, Rectification::Ignore);
         let points = dir.points(tracklet.scene, label.frame)?;
         let image_path = dir.image_path(tracklet.scene, label.frame);
-        let image = if with_image && image_path.exists() {
+        let image = if feeds.image && image_path.exists() {
             Some(dir.image(tracklet.scene, label.frame)?)
         } else {
             None
