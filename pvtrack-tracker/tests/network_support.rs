@@ -6,6 +6,7 @@
 
 use pvtrack_geometry::Point;
 use pvtrack_tracker::network::{container_len, random_init, write_container};
+use pvtrack_tracker::Frame;
 
 /// Bytes that always hold the model's container.
 pub const CAPACITY: usize = container_len();
@@ -19,6 +20,16 @@ pub fn seeded_weights(seed: u64) -> (Box<Aligned>, usize) {
     let mut buf = Box::new(Aligned([0; CAPACITY]));
     let len = write_container(&mut buf.0, random_init(seed)).expect("container fits");
     (buf, len)
+}
+
+/// Scan number `scan` of a 10 Hz LiDAR over `points`, with no camera and no calibration.
+pub fn lidar_frame(points: &[Point], scan: u64) -> Frame<'_> {
+    Frame {
+        points,
+        image: None,
+        calib: None,
+        timestamp_us: scan * 100_000,
+    }
 }
 
 /// Flat ground 1.75 m below the sensor: a 0.3 m grid over x 2–14 m, y ±3 m.

@@ -6,13 +6,13 @@
 #[path = "network_support.rs"]
 mod network_support;
 
-use network_support::seeded_weights;
+use network_support::{lidar_frame, seeded_weights};
 use pvtrack_geometry::{Box3, Point};
 use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
 use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
-use pvtrack_tracker::{Frame, Odometry, SingleTracker, TrackState};
+use pvtrack_tracker::{Odometry, SingleTracker, TrackState};
 
 /// A person standing at x = 6: three columns of 40 points from the ground up, and the ground.
 fn scan() -> Vec<Point> {
@@ -25,15 +25,6 @@ fn scan() -> Vec<Point> {
     }
     points.extend(network_support::flat_ground());
     points
-}
-
-fn frame(points: &[Point], scan: u64) -> Frame<'_> {
-    Frame {
-        points,
-        image: None,
-        calib: None,
-        timestamp_us: scan * 100_000,
-    }
 }
 
 /// Scan by scan while nothing is proposed: whether the search input (points and cells) is
@@ -49,11 +40,11 @@ fn views_while_missing(scans: u64) -> Vec<(bool, bool)> {
     );
     let points = scan();
     let person = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
-    tracker.init(&frame(&points, 0), person).unwrap();
+    tracker.init(&lidar_frame(&points, 0), person).unwrap();
     let odometry = Odometry::default();
     let mut seen = Vec::new();
     for k in 1..=scans {
-        let now = frame(&points, k);
+        let now = lidar_frame(&points, k);
         // An ordinary scan around the same box (nobody walked: a carried box stays put).
         let ordinary = tracker.prepare_at(&now, person, Some(&odometry));
         let ordinary_region = *ordinary.region();

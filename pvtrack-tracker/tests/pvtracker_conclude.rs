@@ -8,13 +8,13 @@
 #[path = "network_support.rs"]
 mod network_support;
 
-use network_support::seeded_weights;
+use network_support::{lidar_frame, seeded_weights};
 use pvtrack_geometry::{Box3, Point};
 use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
 use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
 use pvtrack_tracker::pvtrack::{person_sized, PvStorage, PvTracker, PvTrackerConfig, Sight};
-use pvtrack_tracker::{Frame, Odometry, SingleTracker, TrackOutput, TrackState};
+use pvtrack_tracker::{Odometry, SingleTracker, TrackOutput, TrackState};
 
 /// Columns of points 1.7 m tall at `x`, one per `ys`, and flat ground around them.
 fn scene(x: f32, ys: &[f32]) -> Vec<Point> {
@@ -87,18 +87,10 @@ fn conclude_each<'a>(
     let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
     let mut storage = Box::new(PvStorage::new());
     let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
-    fn frame(points: &[Point], t: u64) -> Frame<'_> {
-        Frame {
-            points,
-            image: None,
-            calib: None,
-            timestamp_us: t * 100_000,
-        }
-    }
-    tracker.init(&frame(start, 0), first).unwrap();
+    tracker.init(&lidar_frame(start, 0), first).unwrap();
     let mut outputs = Vec::new();
     for (t, (points, given)) in scans.enumerate() {
-        let now = frame(points, t as u64 + 1);
+        let now = lidar_frame(points, t as u64 + 1);
         let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
         outputs.push(tracker.conclude(&now, &prepared, &proposals(given)));
     }

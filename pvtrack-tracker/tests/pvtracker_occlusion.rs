@@ -8,14 +8,14 @@
 #[path = "network_support.rs"]
 mod network_support;
 
-use network_support::seeded_weights;
+use network_support::{lidar_frame, seeded_weights};
 use pvtrack_geometry::{Box3, Point};
 use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
 use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
 use pvtrack_tracker::pvtrack::occlusion::{MAX_HELD_SCANS, MIN_FOUND_IN_ROW};
 use pvtrack_tracker::pvtrack::{Ablation, PvStorage, PvTracker, PvTrackerConfig};
-use pvtrack_tracker::{Frame, Odometry, SingleTracker, TrackOutput, TrackState};
+use pvtrack_tracker::{Odometry, SingleTracker, TrackOutput, TrackState};
 
 /// Metres the person walks toward the LiDAR each scan.
 const PACE: f32 = 0.1;
@@ -104,19 +104,11 @@ fn run_at(
     let mut storage = Box::new(PvStorage::new());
     let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
     let first_points = scan(0, false, false);
-    fn frame(points: &[Point], t: usize) -> Frame<'_> {
-        Frame {
-            points,
-            image: None,
-            calib: None,
-            timestamp_us: t as u64 * 100_000,
-        }
-    }
     let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
-    tracker.init(&frame(&first_points, 0), first).unwrap();
+    tracker.init(&lidar_frame(&first_points, 0), first).unwrap();
     let mut outputs = Vec::new();
     for (t, points, given) in scans {
-        let now = frame(points, *t);
+        let now = lidar_frame(points, *t as u64);
         let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
         let mut all = [Proposal::EMPTY; PROPOSALS];
         all[..given.len()].copy_from_slice(given);
