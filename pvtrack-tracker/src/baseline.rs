@@ -14,6 +14,7 @@ use crate::config::{
     BASELINE_CROP_POINTS, BASELINE_REGION_POINTS, DEFAULT_SCAN_PERIOD, MAX_SCAN_GAP, SEARCH_OFFSET,
     SEARCH_SCALE,
 };
+use crate::frame::reachable;
 use crate::kalman::{ConstantVelocity, KalmanConfig};
 use crate::{Frame, Odometry, SingleTracker, TrackError, TrackOutput, TrackState};
 
@@ -165,7 +166,7 @@ impl BaselineTracker {
 
 impl SingleTracker for BaselineTracker {
     fn init(&mut self, frame: &Frame<'_>, target: Box3) -> Result<(), TrackError> {
-        target.validate().map_err(|_| TrackError::InvalidBox)?;
+        crate::frame::check_start(&target)?;
         self.anti_shake.reset();
         let floor = target.center[2] - 0.5 * target.h + self.config.ground_clearance;
         let distinct = self.gather(frame.points, &target, floor);
@@ -198,9 +199,13 @@ impl SingleTracker for BaselineTracker {
         t.last_time_us = frame.timestamp_us;
         if let Some(odom) = odometry {
             let ego = odom.previous_to_current(dt);
-            t.kf.transform(&ego);
-            self.anti_shake.transform(&ego);
-            t.bbox = t.bbox.transformed(&ego);
+            let moved = t.bbox.transformed(&ego);
+            // Absurd (finite but huge) velocities must not push the box out of reach.
+            if reachable(&moved) {
+                t.kf.transform(&ego);
+                self.anti_shake.transform(&ego);
+                t.bbox = moved;
+            }
         }
         t.kf.predict(dt);
         let (px, py) = t.kf.position();
@@ -235,7 +240,10 @@ impl SingleTracker for BaselineTracker {
         let mut best: Option<(f32, Cluster)> = None;
         self.cluster(n, |c| {
             let points = c.count as f32 * per_sample;
-            if points < min_points as f32 || c.extent_xy > max_extent {
+            // (A NaN extent or a centroid that is not finite is no person either.)
+            let person_sized =
+                c.extent_xy <= max_extent && c.centroid.iter().all(|v| v.is_finite());
+            if points < min_points as f32 || !person_sized {
                 return;
             }
             let (dx, dy) = (c.centroid.x - px, c.centroid.y - py);

@@ -15,6 +15,12 @@ pub use pvtrack_geometry::config::{SEARCH_OFFSET, SEARCH_SCALE};
 pub const DEFAULT_SCAN_PERIOD: f32 = 0.1;
 /// Largest gap between scans the motion model will bridge in one step, seconds.
 pub const MAX_SCAN_GAP: f32 = 1.0;
+/// Farthest a target's centre may lie from the sensor on any axis, metres: past every LiDAR's
+/// range. A start box beyond it is refused and ego-motion that would carry the box there is
+/// ignored, so every sum over the points around the box stays finite.
+pub const MAX_TARGET_RANGE: f32 = 1000.0;
+/// Longest edge a target box may have, metres.
+pub const MAX_TARGET_SIZE: f32 = 20.0;
 
 // ---- The PVTrack network and its tracking loop (DESIGN.md "The network") ----
 // Every dimension of the model lives here; `network::layers::LAYERS` derives every tensor shape

@@ -46,6 +46,26 @@ impl<'a> ImageView<'a> {
     }
 }
 
+/// Whether a tracker can follow `b`: a valid box within
+/// [`MAX_TARGET_RANGE`](crate::config::MAX_TARGET_RANGE) of the sensor on every axis, with no
+/// edge longer than [`MAX_TARGET_SIZE`](crate::config::MAX_TARGET_SIZE).
+pub(crate) fn reachable(b: &Box3) -> bool {
+    use crate::config::{MAX_TARGET_RANGE, MAX_TARGET_SIZE};
+    b.validate().is_ok()
+        && b.center.iter().all(|c| c.abs() <= MAX_TARGET_RANGE)
+        && [b.w, b.l, b.h].iter().all(|&s| s <= MAX_TARGET_SIZE)
+}
+
+/// The start box `target` checked as both trackers' `init` refuse it.
+pub(crate) fn check_start(target: &Box3) -> Result<(), TrackError> {
+    target.validate().map_err(|_| TrackError::InvalidBox)?;
+    if reachable(target) {
+        Ok(())
+    } else {
+        Err(TrackError::OutOfReach)
+    }
+}
+
 /// One time-synchronised input: a LiDAR scan and, when there is one, the
 /// nearest camera frame with the calibration that relates them.
 #[derive(Clone, Copy, Debug)]

@@ -163,3 +163,58 @@ fn init_rejects_a_bad_box() {
     let flat = Box3::new([1.0, 0.0, 0.0], 0.5, 0.0, 1.8, 0.0);
     assert!(tracker.init(&frame(&[], 0), flat).is_err());
 }
+
+#[test]
+fn init_refuses_a_box_out_of_reach_and_the_tracker_stays_sane() {
+    use pvtrack_tracker::config::{MAX_TARGET_RANGE, MAX_TARGET_SIZE};
+    use pvtrack_tracker::TrackError;
+    let mut tracker = BaselineTracker::new(BaselineConfig::default());
+    // The start box `cargo fuzz run tracker` found: finite, 1.7e38 m down. Accepted, its
+    // points' sum overflowed and the box came out at z = -inf, in state Tracking.
+    let deep = Box3::new([2.0, 0.0, -1.7014118e38], 0.6, 0.8, 1.7, 0.0);
+    let mut points = Vec::new();
+    person(2.0, 0.0, &mut points);
+    points.iter_mut().for_each(|p| p.z -= 1.7014118e38);
+    assert_eq!(
+        tracker.init(&frame(&points, 0), deep),
+        Err(TrackError::OutOfReach)
+    );
+    let out = tracker.update(&frame(&points, 1), None);
+    assert_eq!(out.state, TrackState::Lost, "never started");
+    assert_sane(&out.bbox);
+
+    let wide = Box3::new([5.0, 0.0, -0.9], MAX_TARGET_SIZE * 1.01, 0.7, 1.8, 0.0);
+    assert_eq!(
+        tracker.init(&frame(&points, 0), wide),
+        Err(TrackError::OutOfReach)
+    );
+    // At the edge of reach it tracks, and the sums over the person's points stay finite.
+    let x = MAX_TARGET_RANGE - 1.0;
+    points.clear();
+    person(x, 0.0, &mut points);
+    tracker.init(&frame(&points, 0), truth(x, 0.0)).unwrap();
+    for i in 1..5 {
+        let out = tracker.update(&frame(&points, i), None);
+        assert_eq!(out.state, TrackState::Tracking, "scan {i}");
+        assert_sane(&out.bbox);
+        assert!((out.bbox.center[0] - x).abs() < 0.5, "{:?}", out.bbox);
+    }
+}
+
+#[test]
+fn absurd_odometry_cannot_carry_the_box_out_of_reach() {
+    let mut tracker = BaselineTracker::new(BaselineConfig::default());
+    let mut points = Vec::new();
+    person(5.0, 0.0, &mut points);
+    tracker.init(&frame(&points, 0), truth(5.0, 0.0)).unwrap();
+    // Finite, so `Odometry::previous_to_current` takes it: 3e37 m in one scan.
+    let absurd = Odometry {
+        vx: 3e38,
+        ..Odometry::default()
+    };
+    for i in 1..10 {
+        let out = tracker.update(&frame(&points, i), Some(&absurd));
+        assert_sane(&out.bbox);
+        assert!(out.bbox.center[0].abs() < 10.0, "scan {i}: {:?}", out.bbox);
+    }
+}

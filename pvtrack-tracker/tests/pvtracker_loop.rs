@@ -170,6 +170,18 @@ fn update_before_init_is_lost_and_bad_box_is_refused() {
             t.init(&frame(&points, None, None, 0), bad),
             Err(TrackError::InvalidBox)
         );
+        // Finite but past any sensor (the box `cargo fuzz run tracker` found), or too big.
+        for far in [
+            Box3::new([2.0, 0.0, -1.7e38], 0.6, 0.8, 1.7, 0.0),
+            Box3::new([1001.0, 0.0, -0.9], 0.6, 0.8, 1.7, 0.0),
+            Box3::new([6.0, 0.0, -0.9], 0.6, 25.0, 1.7, 0.0),
+        ] {
+            assert_eq!(
+                t.init(&frame(&points, None, None, 0), far),
+                Err(TrackError::OutOfReach),
+                "{far:?}"
+            );
+        }
     });
 }
 

@@ -5,6 +5,7 @@ use std::process::{Command, ExitCode};
 
 mod camera;
 mod firmware;
+mod fuzz;
 mod host;
 mod scene;
 
@@ -18,8 +19,9 @@ fn main() -> ExitCode {
         "no-std" => no_std(),
         "firmware" => firmware_options(&args).and_then(firmware::firmware),
         "random-model" => random_model(&args),
+        "fuzz" => fuzz::options(&args).and_then(fuzz::fuzz),
         _ => {
-            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std         build the core crates for {NO_STD_TARGET} and link tests/no-std-check\n  firmware [--model FILE [--int8] | --baseline] [--recording REC.bin --camera CAM.bin]\n                 run the Cortex-M7 firmware under QEMU on a recorded sequence and compare with\n                 the host; PvTracker over FILE (default {}, the baseline if it is absent),\n                 with --int8 over FILE quantized as `pvtrack quantize` does\n  random-model FILE [--seed N]\n                 write a seeded random-init weights container (for development, not a model)", firmware::DEFAULT_MODEL);
+            eprintln!("usage: cargo xtask <task>\n\ntasks:\n  no-std         build the core crates for {NO_STD_TARGET} and link tests/no-std-check\n  firmware [--model FILE [--int8] | --baseline] [--recording REC.bin --camera CAM.bin]\n                 run the Cortex-M7 firmware under QEMU on a recorded sequence and compare with\n                 the host; PvTracker over FILE (default {}, the baseline if it is absent),\n                 with --int8 over FILE quantized as `pvtrack quantize` does\n  random-model FILE [--seed N]\n                 write a seeded random-init weights container (for development, not a model)\n  fuzz [--seconds N] [TARGET...]\n                 run every target of fuzz/ (or those named) N seconds each (default 60) with\n                 cargo-fuzz on nightly; fails naming any target that found a failing input", firmware::DEFAULT_MODEL);
             return ExitCode::from(2);
         }
     };

@@ -370,7 +370,7 @@ impl<'w, 'a> PvTracker<'w, 'a> {
 
 impl SingleTracker for PvTracker<'_, '_> {
     fn init(&mut self, frame: &Frame<'_>, target: Box3) -> Result<(), TrackError> {
-        target.validate().map_err(|_| TrackError::InvalidBox)?;
+        crate::frame::check_start(&target)?;
         self.anti_shake.reset();
         self.usual_support = 0.0;
         self.held = 0;

@@ -16,6 +16,7 @@ use super::{
 };
 use crate::baseline::scan_interval;
 use crate::config::*;
+use crate::frame::reachable;
 use crate::network::view::{crop_image, shows_something, View};
 use crate::network::{BranchInput, Proposal, Stages};
 use crate::{Frame, Odometry, TrackOutput, TrackState};
@@ -54,8 +55,8 @@ impl PvTracker<'_, '_> {
         if let Some(odom) = odometry {
             let ego = odom.previous_to_current(dt);
             let moved = t.bbox.transformed(&ego);
-            // Absurd (finite but huge) velocities must not push the box to infinity.
-            if moved.validate().is_ok() {
+            // Absurd (finite but huge) velocities must not push the box out of reach.
+            if reachable(&moved) {
                 t.bbox = moved;
                 self.anti_shake.transform(&ego);
                 level = odom.gravity_alignment();
@@ -320,7 +321,7 @@ impl PvTracker<'_, '_> {
                 yaw: wrap_angle(t.bbox.yaw + self.config.yaw_gain * p.yaw),
                 ..t.bbox
             };
-            moved.validate().is_ok().then_some(moved)
+            reachable(&moved).then_some(moved)
         });
         let output = match (held, found) {
             (Some(carried), _) => {
