@@ -134,6 +134,39 @@ impl Scenario {
         Ok(s)
     }
 
+    /// The scenario with its trot shake changed: amplitude `shake_deg` (roll; pitch swings 0.6
+    /// of it at twice the rate), 0–30°, and frequency `shake_hz`, above 0 and at most 10 Hz.
+    /// Neither draws a random number, so the scene is otherwise the preset's, seed for seed.
+    pub fn with_shake(
+        self,
+        shake_deg: Option<f32>,
+        shake_hz: Option<f32>,
+    ) -> Result<Self, SimError> {
+        let bad = |name, reason: &str| SimError::BadParameter {
+            name,
+            reason: reason.to_string(),
+        };
+        let shake_deg = match shake_deg {
+            Some(d) if !(0.0..=30.0).contains(&d) => {
+                return Err(bad("shake_deg", &format!("{d} is not in 0–30 degrees")))
+            }
+            Some(d) => d,
+            None => self.shake_deg,
+        };
+        let shake_hz = match shake_hz {
+            Some(f) if !(f > 0.0 && f <= 10.0) => {
+                return Err(bad("shake_hz", &format!("{f} is not in (0, 10] Hz")))
+            }
+            Some(f) => f,
+            None => self.shake_hz,
+        };
+        Ok(Self {
+            shake_deg,
+            shake_hz,
+            ..self
+        })
+    }
+
     /// Every parameter as `key = value` lines.
     pub fn describe(&self) -> String {
         let mut s = String::new();
@@ -173,6 +206,31 @@ mod tests {
             assert!((2.0..=8.0).contains(&s.shake_deg) && (2.0..=3.0).contains(&s.shake_hz));
             assert!((0.5..=0.8).contains(&s.mast_m));
             assert!(s.describe().contains(&format!("scenario = {name}")));
+        }
+        let stairs = Scenario::named("stairs").unwrap();
+        let harsh = stairs.clone().with_shake(Some(18.0), None).unwrap();
+        assert_eq!((harsh.shake_deg, harsh.shake_hz), (18.0, stairs.shake_hz));
+        assert_eq!(
+            Scenario {
+                shake_deg: stairs.shake_deg,
+                ..harsh.clone()
+            },
+            stairs
+        );
+        assert!(harsh.describe().contains("shake_deg = 18\n"));
+        for (deg, hz) in [
+            (Some(-1.0), None),
+            (Some(31.0), None),
+            (Some(f32::NAN), None),
+            (None, Some(0.0)),
+            (None, Some(f32::NAN)),
+            (None, Some(11.0)),
+        ] {
+            let err = stairs.clone().with_shake(deg, hz).unwrap_err();
+            assert!(
+                matches!(err, SimError::BadParameter { .. }),
+                "{deg:?} {hz:?}: {err}"
+            );
         }
         let err = Scenario::named("moon").unwrap_err();
         assert!(err

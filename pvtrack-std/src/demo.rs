@@ -55,6 +55,8 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
             lidar: pvtrack_sim::robot::RobotLidar::Vlp16,
             frames: args.frames,
             preview: false,
+            shake_deg: None,
+            shake_hz: None,
         },
         true,
     )?;

@@ -39,6 +39,8 @@ fn no_odometry_runs_as_if_the_file_were_not_there() {
         lidar: RobotLidar::Vlp16,
         frames: 12,
         preview: false,
+        shake_deg: None,
+        shake_hz: None,
     };
     sim_robot(&sim, false).unwrap();
     let with = baseline(&scene, false);

@@ -17,6 +17,8 @@ fn args(scenario: &str, out: &Path) -> SimRobotArgs {
         lidar: RobotLidar::Qt64,
         frames: 4,
         preview: false,
+        shake_deg: None,
+        shake_hz: None,
     }
 }
 

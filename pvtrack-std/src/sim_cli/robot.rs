@@ -37,6 +37,13 @@ pub struct SimRobotArgs {
     /// Also write `preview/0000.png`.
     #[arg(long)]
     pub preview: bool,
+    /// The trot shake's roll amplitude instead of the scenario's, degrees (0–30; pitch swings
+    /// 0.6 of it): a harsher platform, the scene otherwise the same seed for seed.
+    #[arg(long)]
+    pub shake_deg: Option<f32>,
+    /// The trot shake's frequency instead of the scenario's, Hz (above 0, at most 10).
+    #[arg(long)]
+    pub shake_hz: Option<f32>,
 }
 
 /// The robot scene's only sequence number in the KITTI layout.
@@ -68,7 +75,9 @@ fn odometry_line(k: usize, dropped: bool, o: &Odometry) -> String {
 /// `calib/`, `label_02/`), plus `camera_30hz/0000/` (every camera frame and
 /// `timestamps.txt`), `odometry/0000.txt` and `scenario.txt`.
 pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCliError> {
-    let scenario = Scenario::named(&args.scenario).map_err(SimCliError::Robot)?;
+    let scenario = Scenario::named(&args.scenario)
+        .and_then(|s| s.with_shake(args.shake_deg, args.shake_hz))
+        .map_err(SimCliError::Robot)?;
     let sim =
         RobotSim::new(scenario, args.lidar, args.frames, args.seed).map_err(SimCliError::Robot)?;
     refuse_occupied(&args.out)?;
