@@ -110,8 +110,9 @@ pub struct PvTrackerConfig {
     /// Metres the found centre moves away from the sensor, along the horizontal line from the LiDAR
     /// to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the shipped
     /// model's centre sits short of the true one along that line: 3.4 cm over the 14 robot training
-    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.028 m
-    /// with the loop's other defaults (`models/calibrate.log`; 0.029 m before the view box
+    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.027 m
+    /// with the loop's other defaults (`models/calibrate.log`; 0.028 m before the previous box
+    /// was levelled by the attitude it was seen at, 0.029 m before the view box
     /// kept its margin until the region grows, 0.028 m before the footprint exemption followed
     /// the pace, 0.029 m before the pace spanned time and the priors the
     /// LiDAR's sight, 0.030 m before the partial-occlusion lean on the
@@ -125,8 +126,9 @@ pub struct PvTrackerConfig {
     /// occlusion lean: 0.029 → 75.2 / 72.7, 0.030 → 75.3 / 72.6; with the pace over time and
     /// the sight: 0.028 → 75.2 / 73.6, 0.029 → 75.4 / 73.6; with the defaults: 0.028 → 75.2 /
     /// 74.1, 0.029 → 75.6 / 74.0; with the view box's margin kept until the region grows:
-    /// 0.028 → 75.4 / 74.2, 0.029 → 75.5 / 74.1 (the fit on the training folders decides, not
-    /// these).
+    /// 0.028 → 75.4 / 74.2, 0.029 → 75.5 / 74.1; with the previous box levelled by its own
+    /// attitude: 0.027 → 75.5 / 73.8, 0.028 → 75.4 / 73.5 (the fit on the training folders
+    /// decides, not these).
     pub range_offset: f32,
     /// While the person is hidden where their pace puts them (fewer returns there than
     /// usual, [`occlusion::thinned`], and returns in front of it along the same lines of
@@ -157,7 +159,7 @@ impl PvTrackerConfig {
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
         min_image_contrast: 16.0,
-        range_offset: 0.028,
+        range_offset: 0.027,
         occlusion_radius: 0.3,
     };
 }
@@ -173,6 +175,8 @@ struct Tracked {
     /// Last answer, LiDAR frame.
     bbox: Box3,
     last_time_us: u64,
+    /// The levelling (IMU roll and pitch) of the scan `bbox` is in, when the odometry gave it.
+    attitude: Option<Isometry>,
 }
 
 /// A branch's points, cells and camera crop.
@@ -407,6 +411,7 @@ impl SingleTracker for PvTracker<'_, '_> {
         self.state = Some(Tracked {
             bbox: target,
             last_time_us: frame.timestamp_us,
+            attitude: None,
         });
         Ok(())
     }

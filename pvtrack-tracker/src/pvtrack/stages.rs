@@ -52,14 +52,22 @@ impl PvTracker<'_, '_> {
         let dt = scan_interval(t.last_time_us, frame.timestamp_us);
         t.last_time_us = frame.timestamp_us;
         let mut level = Isometry::identity();
+        let attitude = t.attitude.take();
         if let Some(odom) = odometry {
-            let ego = odom.previous_to_current(dt);
-            let moved = t.bbox.transformed(&ego);
+            let now = odom.gravity_alignment();
+            // The robot moves in the level frame, and the previous box is in the previous
+            // scan's tilted frame: level it by the attitude it was seen at (unknown: as now),
+            // move it, and tilt it as the sensor is now. Moving the tilted box instead puts it
+            // off by the change of tilt, 0.9 m in height at 2.6 m for a 19° change of pitch.
+            let before = attitude.unwrap_or(now);
+            let motion = now.inverse() * odom.previous_to_current(dt) * before;
+            let moved = t.bbox.transformed(&motion);
             // Absurd (finite but huge) velocities must not push the box out of reach.
             if reachable(&moved) {
                 t.bbox = moved;
-                self.anti_shake.transform(&ego);
-                level = odom.gravity_alignment();
+                self.anti_shake.transform(&motion);
+                level = now;
+                t.attitude = Some(now);
             }
         }
         let compensating = self.config.ablation.anti_shake && self.anti_shake.missing() > 0;
@@ -92,6 +100,7 @@ impl PvTracker<'_, '_> {
         let tracked = Tracked {
             bbox: reference,
             last_time_us: frame.timestamp_us,
+            attitude: None,
         };
         let level = attitude.map_or_else(Isometry::identity, Odometry::gravity_alignment);
         self.prepare_search(frame, tracked, DEFAULT_SCAN_PERIOD, &level, false)
