@@ -1,5 +1,5 @@
 //! `pvtrack sim robot`: the folder it writes, byte-identical reruns, and
-//! refusing an unknown scenario before touching the output.
+//! refusing an unknown scenario or a wild shake before touching the output.
 
 use std::path::{Path, PathBuf};
 
@@ -114,4 +114,43 @@ fn an_unknown_scenario_is_refused_before_any_output() {
     );
     assert!(err.to_string().contains("crowd-crossing"), "{err}");
     assert!(!out.exists() && !tmp.path().join("out.partial").exists());
+}
+
+#[test]
+fn a_harsher_shake_changes_only_the_attitude_and_a_wild_one_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (preset, harsh) = (tmp.path().join("preset"), tmp.path().join("harsh"));
+    sim_robot(&args("stairs", &preset), false).unwrap();
+    let shaken = SimRobotArgs {
+        shake_deg: Some(20.0),
+        ..args("stairs", &harsh)
+    };
+    sim_robot(&shaken, false).unwrap();
+    let text = |root: &Path, f: &str| std::fs::read_to_string(root.join(f)).unwrap();
+    assert!(text(&harsh, "scenario.txt").contains("shake_deg = 20\n"));
+    // The same walk and the same drops (columns 0-5 of the odometry), a different roll.
+    let columns = |root: &Path, range: std::ops::Range<usize>| -> Vec<Vec<String>> {
+        text(root, "odometry/0000.txt")
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| {
+                l.split_whitespace()
+                    .skip(range.start)
+                    .take(range.len())
+                    .map(String::from)
+                    .collect()
+            })
+            .collect()
+    };
+    assert_eq!(columns(&preset, 0..6), columns(&harsh, 0..6));
+    assert_ne!(columns(&preset, 6..7), columns(&harsh, 6..7));
+
+    let out = tmp.path().join("wild");
+    let wild = SimRobotArgs {
+        shake_deg: Some(40.0),
+        ..args("stairs", &out)
+    };
+    let err = sim_robot(&wild, false).unwrap_err();
+    assert!(err.to_string().contains("shake_deg"), "{err}");
+    assert!(!out.exists() && !tmp.path().join("wild.partial").exists());
 }
