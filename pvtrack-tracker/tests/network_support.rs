@@ -5,7 +5,9 @@
 #![allow(dead_code)]
 
 use pvtrack_geometry::Point;
-use pvtrack_tracker::network::{container_len, random_init, write_container};
+use pvtrack_nn::Weights;
+use pvtrack_tracker::network::{container_len, random_init, write_container, ModelConfig, Network};
+use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::Frame;
 
 /// Bytes that always hold the model's container.
@@ -22,6 +24,20 @@ pub fn seeded_weights(seed: u64) -> (Box<Aligned>, usize) {
     (buf, len)
 }
 
+/// Runs `run` on a fresh PvTracker over `random_init(seed)` weights with `config` (the tracker
+/// borrows its weights and storage, so it lives only inside this call).
+pub fn with_tracker<R>(
+    seed: u64,
+    config: PvTrackerConfig,
+    run: impl FnOnce(&mut PvTracker<'_, '_>) -> R,
+) -> R {
+    let (buf, len) = seeded_weights(seed);
+    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
+    let mut storage = Box::new(PvStorage::new());
+    let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
+    run(&mut tracker)
+}
+
 /// Scan number `scan` of a 10 Hz LiDAR over `points`, with no camera and no calibration.
 pub fn lidar_frame(points: &[Point], scan: u64) -> Frame<'_> {
     Frame {
@@ -29,6 +45,17 @@ pub fn lidar_frame(points: &[Point], scan: u64) -> Frame<'_> {
         image: None,
         calib: None,
         timestamp_us: scan * 100_000,
+    }
+}
+
+/// Columns of 40 points from the ground (−1.7) to 0 at `x` (three points 0.1 m apart along x
+/// in turn), one per `ys`: a person's body as the tracker tests draw it.
+pub fn columns(points: &mut Vec<Point>, x: f32, ys: &[f32]) {
+    for &y in ys {
+        for i in 0..40 {
+            let z = -1.7 + 1.7 * i as f32 / 39.0;
+            points.push(Point::new(x + 0.1 * (i % 3) as f32, y, z, 0.4));
+        }
     }
 }
 

@@ -8,12 +8,11 @@
 mod network_support;
 
 use nalgebra::Point3;
-use network_support::{lidar_frame, seeded_weights};
+use network_support::{lidar_frame, with_tracker};
 use pvtrack_geometry::{Box3, Point};
-use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
-use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
-use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::Proposal;
+use pvtrack_tracker::pvtrack::PvTrackerConfig;
 use pvtrack_tracker::{Odometry, SingleTracker};
 
 /// Where the person stands, level frame: 6 m ahead, centre 0.85 m below the sensor.
@@ -35,12 +34,7 @@ fn attitude(k: u64) -> Odometry {
 /// `odometry` sees them.
 fn scan(odometry: &Odometry) -> Vec<Point> {
     let mut level = Vec::new();
-    for y in [-0.2, 0.0, 0.2] {
-        for i in 0..40 {
-            let z = -1.7 + 1.7 * i as f32 / 39.0;
-            level.push(Point::new(PERSON[0] + 0.1 * (i % 3) as f32, y, z, 0.4));
-        }
-    }
+    network_support::columns(&mut level, PERSON[0], &[-0.2, 0.0, 0.2]);
     level.extend(network_support::flat_ground());
     let to_sensor = odometry.gravity_alignment().inverse();
     level.iter().map(|p| p.transformed(&to_sensor)).collect()
@@ -48,35 +42,29 @@ fn scan(odometry: &Odometry) -> Vec<Point> {
 
 #[test]
 fn the_region_stays_on_the_box_in_the_level_frame_while_the_sensor_tilts() {
-    let (buf, len) = seeded_weights(5);
-    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
-    let mut storage = Box::new(PvStorage::new());
-    let mut tracker = PvTracker::new(
-        Network::load(&weights).unwrap(),
-        &mut storage,
-        PvTrackerConfig::DEFAULT,
-    );
-    // The start box as drawn around the tilted points of scan 0: its centre in the sensor
-    // frame, yaw-only.
-    let first = attitude(0);
-    let seen = first
-        .gravity_alignment()
-        .inverse_transform_point(&Point3::from(PERSON));
-    let start = Box3::new([seen.x, seen.y, seen.z], 0.5, 0.6, 1.7, 0.0);
-    let points = scan(&first);
-    tracker.init(&lidar_frame(&points, 0), start).unwrap();
-    for k in 1..=8 {
-        let odometry = attitude(k);
-        let points = scan(&odometry);
-        let frame = lidar_frame(&points, k);
-        let prepared = tracker.prepare(&frame, Some(&odometry)).unwrap();
-        let c = prepared.region().center;
-        let off = (0..3).map(|i| (c[i] - PERSON[i]).abs()).fold(0.0, f32::max);
-        assert!(
-            off < 1e-3,
-            "scan {k}: region centre {c:?}, the box is at {PERSON:?}"
-        );
-        // Nothing proposed: the box is carried (the person stands still), as it was seen.
-        tracker.conclude(&frame, &prepared, &[Proposal::EMPTY; PROPOSALS]);
-    }
+    with_tracker(5, PvTrackerConfig::DEFAULT, |tracker| {
+        // The start box as drawn around the tilted points of scan 0: its centre in the sensor
+        // frame, yaw-only.
+        let first = attitude(0);
+        let seen = first
+            .gravity_alignment()
+            .inverse_transform_point(&Point3::from(PERSON));
+        let start = Box3::new([seen.x, seen.y, seen.z], 0.5, 0.6, 1.7, 0.0);
+        let points = scan(&first);
+        tracker.init(&lidar_frame(&points, 0), start).unwrap();
+        for k in 1..=8 {
+            let odometry = attitude(k);
+            let points = scan(&odometry);
+            let frame = lidar_frame(&points, k);
+            let prepared = tracker.prepare(&frame, Some(&odometry)).unwrap();
+            let c = prepared.region().center;
+            let off = (0..3).map(|i| (c[i] - PERSON[i]).abs()).fold(0.0, f32::max);
+            assert!(
+                off < 1e-3,
+                "scan {k}: region centre {c:?}, the box is at {PERSON:?}"
+            );
+            // Nothing proposed: the box is carried (the person stands still), as it was seen.
+            tracker.conclude(&frame, &prepared, &[Proposal::EMPTY; PROPOSALS]);
+        }
+    });
 }

@@ -6,23 +6,17 @@
 #[path = "network_support.rs"]
 mod network_support;
 
-use network_support::{lidar_frame, seeded_weights};
+use network_support::{lidar_frame, with_tracker};
 use pvtrack_geometry::{Box3, Point};
-use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
-use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
-use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::network::Proposal;
+use pvtrack_tracker::pvtrack::PvTrackerConfig;
 use pvtrack_tracker::{Odometry, SingleTracker, TrackState};
 
 /// A person standing at x = 6: three columns of 40 points from the ground up, and the ground.
 fn scan() -> Vec<Point> {
     let mut points = Vec::new();
-    for y in [-0.2, 0.0, 0.2] {
-        for i in 0..40 {
-            let z = -1.7 + 1.7 * i as f32 / 39.0;
-            points.push(Point::new(6.0 + 0.1 * (i % 3) as f32, y, z, 0.4));
-        }
-    }
+    network_support::columns(&mut points, 6.0, &[-0.2, 0.0, 0.2]);
     points.extend(network_support::flat_ground());
     points
 }
@@ -30,39 +24,33 @@ fn scan() -> Vec<Point> {
 /// Scan by scan while nothing is proposed: whether the search input (points and cells) is
 /// the one an ordinary scan around the same box gets, and whether the region has grown.
 fn views_while_missing(scans: u64) -> Vec<(bool, bool)> {
-    let (buf, len) = seeded_weights(3);
-    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
-    let mut storage = Box::new(PvStorage::new());
-    let mut tracker = PvTracker::new(
-        Network::load(&weights).unwrap(),
-        &mut storage,
-        PvTrackerConfig::DEFAULT,
-    );
-    let points = scan();
-    let person = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
-    tracker.init(&lidar_frame(&points, 0), person).unwrap();
-    let odometry = Odometry::default();
-    let mut seen = Vec::new();
-    for k in 1..=scans {
-        let now = lidar_frame(&points, k);
-        // An ordinary scan around the same box (nobody walked: a carried box stays put).
-        let ordinary = tracker.prepare_at(&now, person, Some(&odometry));
-        let ordinary_region = *ordinary.region();
-        let (search, _) = tracker.inputs();
-        let (ordinary_points, ordinary_cells) = (search.points.to_vec(), search.cells.to_vec());
-        // The scan as the tracker prepares it, last, so that it concludes on its own crop.
-        let prepared = tracker.prepare(&now, Some(&odometry)).unwrap();
-        let region = *prepared.region();
-        let (search, _) = tracker.inputs();
-        let same = search.points == ordinary_points.as_slice()
-            && search.cells == ordinary_cells.as_slice();
-        let grown = region.l > ordinary_region.l || region.w > ordinary_region.w;
-        seen.push((same, grown));
-        // Nothing proposed: the scan is missed.
-        let out = tracker.conclude(&now, &prepared, &[Proposal::EMPTY; PROPOSALS]);
-        assert_eq!(out.state, TrackState::Compensating, "scan {k}");
-    }
-    seen
+    with_tracker(3, PvTrackerConfig::DEFAULT, |tracker| {
+        let points = scan();
+        let person = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
+        tracker.init(&lidar_frame(&points, 0), person).unwrap();
+        let odometry = Odometry::default();
+        let mut seen = Vec::new();
+        for k in 1..=scans {
+            let now = lidar_frame(&points, k);
+            // An ordinary scan around the same box (nobody walked: a carried box stays put).
+            let ordinary = tracker.prepare_at(&now, person, Some(&odometry));
+            let ordinary_region = *ordinary.region();
+            let (search, _) = tracker.inputs();
+            let (ordinary_points, ordinary_cells) = (search.points.to_vec(), search.cells.to_vec());
+            // The scan as the tracker prepares it, last, so that it concludes on its own crop.
+            let prepared = tracker.prepare(&now, Some(&odometry)).unwrap();
+            let region = *prepared.region();
+            let (search, _) = tracker.inputs();
+            let same = search.points == ordinary_points.as_slice()
+                && search.cells == ordinary_cells.as_slice();
+            let grown = region.l > ordinary_region.l || region.w > ordinary_region.w;
+            seen.push((same, grown));
+            // Nothing proposed: the scan is missed.
+            let out = tracker.conclude(&now, &prepared, &[Proposal::EMPTY; PROPOSALS]);
+            assert_eq!(out.state, TrackState::Compensating, "scan {k}");
+        }
+        seen
+    })
 }
 
 #[test]

@@ -8,23 +8,17 @@
 #[path = "network_support.rs"]
 mod network_support;
 
-use network_support::{lidar_frame, seeded_weights};
+use network_support::{lidar_frame, with_tracker};
 use pvtrack_geometry::{Box3, Point};
-use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
-use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
-use pvtrack_tracker::pvtrack::{person_sized, PvStorage, PvTracker, PvTrackerConfig, Sight};
+use pvtrack_tracker::network::Proposal;
+use pvtrack_tracker::pvtrack::{person_sized, PvTrackerConfig, Sight};
 use pvtrack_tracker::{Odometry, SingleTracker, TrackOutput, TrackState};
 
 /// Columns of points 1.7 m tall at `x`, one per `ys`, and flat ground around them.
 fn scene(x: f32, ys: &[f32]) -> Vec<Point> {
     let mut points = Vec::new();
-    for &y in ys {
-        for i in 0..40 {
-            let z = -1.7 + 1.7 * i as f32 / 39.0;
-            points.push(Point::new(x + 0.1 * (i % 3) as f32, y, z, 0.4));
-        }
-    }
+    network_support::columns(&mut points, x, ys);
     points.extend(network_support::flat_ground());
     points
 }
@@ -83,18 +77,16 @@ fn conclude_each<'a>(
     start: &[Point],
     scans: impl Iterator<Item = (&'a [Point], &'a [Proposal])>,
 ) -> Vec<TrackOutput> {
-    let (buf, len) = seeded_weights(5);
-    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
-    let mut storage = Box::new(PvStorage::new());
-    let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
-    tracker.init(&lidar_frame(start, 0), first).unwrap();
-    let mut outputs = Vec::new();
-    for (t, (points, given)) in scans.enumerate() {
-        let now = lidar_frame(points, t as u64 + 1);
-        let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
-        outputs.push(tracker.conclude(&now, &prepared, &proposals(given)));
-    }
-    outputs
+    with_tracker(5, config, |tracker| {
+        tracker.init(&lidar_frame(start, 0), first).unwrap();
+        let mut outputs = Vec::new();
+        for (t, (points, given)) in scans.enumerate() {
+            let now = lidar_frame(points, t as u64 + 1);
+            let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
+            outputs.push(tracker.conclude(&now, &prepared, &proposals(given)));
+        }
+        outputs
+    })
 }
 
 /// The network's centre as it is: no smoothing, no range offset.

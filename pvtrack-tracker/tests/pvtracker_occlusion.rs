@@ -8,29 +8,18 @@
 #[path = "network_support.rs"]
 mod network_support;
 
-use network_support::{lidar_frame, seeded_weights};
+use network_support::{columns, lidar_frame, with_tracker};
 use pvtrack_geometry::{Box3, Point};
-use pvtrack_nn::Weights;
 use pvtrack_tracker::config::PROPOSALS;
-use pvtrack_tracker::network::{ModelConfig, Network, Proposal};
+use pvtrack_tracker::network::Proposal;
 use pvtrack_tracker::pvtrack::occlusion::{MAX_HELD_SCANS, MIN_FOUND_IN_ROW};
-use pvtrack_tracker::pvtrack::{Ablation, PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{Ablation, PvTrackerConfig};
 use pvtrack_tracker::{Odometry, SingleTracker, TrackOutput, TrackState};
 
 /// Metres the person walks toward the LiDAR each scan.
 const PACE: f32 = 0.1;
 /// Where the neighbour walks beside the person (y), metres.
 const NEIGHBOUR: [f32; 3] = [0.5, 0.65, 0.8];
-
-/// Columns of 40 points from the ground (−1.7) to 0 at `x`, one per `ys`.
-fn columns(points: &mut Vec<Point>, x: f32, ys: &[f32]) {
-    for &y in ys {
-        for i in 0..40 {
-            let z = -1.7 + 1.7 * i as f32 / 39.0;
-            points.push(Point::new(x + 0.1 * (i % 3) as f32, y, z, 0.4));
-        }
-    }
-}
 
 /// The person's three columns (y), metres.
 const PERSON: [f32; 3] = [-0.35, 0.0, 0.35];
@@ -99,22 +88,20 @@ fn run_at(
     config: PvTrackerConfig,
     scans: &[(usize, Vec<Point>, Vec<Proposal>)],
 ) -> Vec<TrackOutput> {
-    let (buf, len) = seeded_weights(5);
-    let weights = Weights::<ModelConfig>::open(&buf.0[..len]).unwrap();
-    let mut storage = Box::new(PvStorage::new());
-    let mut tracker = PvTracker::new(Network::load(&weights).unwrap(), &mut storage, config);
-    let first_points = scan(0, false, false);
-    let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
-    tracker.init(&lidar_frame(&first_points, 0), first).unwrap();
-    let mut outputs = Vec::new();
-    for (t, points, given) in scans {
-        let now = lidar_frame(points, *t as u64);
-        let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
-        let mut all = [Proposal::EMPTY; PROPOSALS];
-        all[..given.len()].copy_from_slice(given);
-        outputs.push(tracker.conclude(&now, &prepared, &all));
-    }
-    outputs
+    with_tracker(5, config, |tracker| {
+        let first_points = scan(0, false, false);
+        let first = Box3::new([6.0, 0.0, -0.85], 0.5, 0.6, 1.7, 0.0);
+        tracker.init(&lidar_frame(&first_points, 0), first).unwrap();
+        let mut outputs = Vec::new();
+        for (t, points, given) in scans {
+            let now = lidar_frame(points, *t as u64);
+            let prepared = tracker.prepare(&now, Some(&Odometry::default())).unwrap();
+            let mut all = [Proposal::EMPTY; PROPOSALS];
+            all[..given.len()].copy_from_slice(given);
+            outputs.push(tracker.conclude(&now, &prepared, &all));
+        }
+        outputs
+    })
 }
 
 /// `seen` scans in sight, then `hidden` scans with the person hidden (behind the post when

@@ -85,6 +85,8 @@ pub(crate) fn fuzz(o: Options) -> Result<(), String> {
         }
         o.targets
     };
+    // The rustup proxy `cargo`, not `$CARGO` (this toolchain's own binary): only the proxy
+    // understands `+nightly`.
     let ready = Command::new("cargo")
         .args(["+nightly", "fuzz", "--version"])
         .current_dir(&dir)
