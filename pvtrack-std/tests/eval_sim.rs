@@ -57,6 +57,12 @@ fn baseline_on_resimulated_scene_17_and_results_rescore_identically() {
     // The baseline follows pedestrians on clean simulated scans (74.6 / 94.2 when written).
     assert!(report.success > 50.0, "success {}", report.success);
     assert!(report.precision > 75.0, "precision {}", report.precision);
+    // KITTI's camera looks ahead of the car, where scene 17's pedestrians are: the frames the
+    // camera sees the person in are counted per tracklet and pooled, whichever tracker runs.
+    let in_view: u32 = report.tracklets.iter().map(|t| t.in_view_frames).sum();
+    assert_eq!(in_view, report.in_view.frames);
+    assert!(in_view > 0 && in_view <= report.frames, "{in_view}");
+    assert!(report.in_view.success.is_finite());
 
     // --results, then re-score from the files alone.
     let results = tmp.path().join("results");

@@ -96,6 +96,7 @@ pub(super) mod tests {
                 category: Category::Pedestrian,
                 frames: Vec::new(),
             },
+            in_view: vec![false; truth.len()],
             truth,
             outputs: answers
                 .into_iter()

@@ -5,6 +5,7 @@
 //! 3D IoU and centre distance against the label; frames are pooled.
 
 pub mod bias;
+pub mod camera_view;
 pub mod odometry;
 pub mod plot;
 pub mod render;
@@ -27,7 +28,7 @@ use crate::kitti::{
 };
 
 pub use odometry::{parse_odometry, read_odometry, OdometryLog};
-pub use report::{EvalReport, TrackletReport};
+pub use report::{EvalReport, InView, TrackletReport};
 
 /// Scan period of a KITTI tracking sequence (10 Hz), microseconds.
 pub const FRAME_PERIOD_US: u64 = 100_000;
@@ -216,6 +217,9 @@ pub struct TrackletRun {
     pub truth: Vec<Box3>,
     /// The tracker's output, one per frame (frame 0 is the given box).
     pub outputs: Vec<TrackOutput>,
+    /// Whether the camera sees the person, one per frame ([`camera_view::sees`]; never when the
+    /// folder has no images).
+    pub in_view: Vec<bool>,
     /// Time spent inside the tracker (init + updates).
     pub tracker_time: Duration,
 }
@@ -297,6 +301,14 @@ pub fn run_tracklet(
 ) -> Result<TrackletRun, KittiError> {
     let mut truth = Vec::with_capacity(tracklet.frames.len());
     let mut outputs = Vec::with_capacity(tracklet.frames.len());
+    let mut in_view = Vec::with_capacity(tracklet.frames.len());
+    let image_paths: Vec<_> = tracklet
+        .frames
+        .iter()
+        .map(|label| dir.image_path(tracklet.scene, label.frame))
+        .collect();
+    // Whether or not the tracker is fed the images: the frames are the same frames.
+    let image_size = camera_view::image_size(image_paths.iter().map(|p| p.as_path()));
     let mut tracker_time = Duration::ZERO;
     let odometry = if feeds.odometry {
         read_odometry(&dir.odometry_path(tracklet.scene))?
@@ -341,6 +353,7 @@ pub fn run_tracklet(
             tracker.update(&frame, odometry.get(&label.frame))
         };
         tracker_time += start.elapsed();
+        in_view.push(image_size.is_some_and(|size| camera_view::sees(calib, &gt, size)));
         truth.push(gt);
         outputs.push(out);
     }
@@ -348,6 +361,7 @@ pub fn run_tracklet(
         tracklet: tracklet.clone(),
         truth,
         outputs,
+        in_view,
         tracker_time,
     })
 }
@@ -363,21 +377,27 @@ pub struct RunScore {
     /// tracker has lost them whatever state it reports. This is VOT's failure; the given first
     /// box is never one.
     pub off_target: usize,
+    /// The OPE counters of the frames the camera sees the person in.
+    pub in_view: Ope,
 }
 
 /// Scores one run: its OPE counters, its Lost frames and its frames off target.
 pub fn score(run: &TrackletRun) -> RunScore {
-    let mut ope = Ope::new();
+    let (mut ope, mut in_view) = (Ope::new(), Ope::new());
     let (mut lost, mut off_target) = (0, 0);
     for (i, (gt, out)) in run.truth.iter().zip(&run.outputs).enumerate() {
-        if i == 0 {
-            // The given box: IoU 1 and distance 0 by definition, as Open3DSOT counts it.
-            ope.add(1.0, 0.0);
+        // The given box: IoU 1 and distance 0 by definition, as Open3DSOT counts it.
+        let (iou, distance) = if i == 0 {
+            (1.0, 0.0)
         } else {
             let iou = iou_3d(&out.bbox, gt);
-            ope.add(iou, center_distance(&out.bbox, gt));
             // A NaN overlap (a box that is not there) is off target too.
             off_target += usize::from(iou.is_nan() || iou <= 0.0);
+            (iou, center_distance(&out.bbox, gt))
+        };
+        ope.add(iou, distance);
+        if run.in_view.get(i) == Some(&true) {
+            in_view.add(iou, distance);
         }
         lost += usize::from(out.state == TrackState::Lost);
     }
@@ -385,6 +405,7 @@ pub fn score(run: &TrackletRun) -> RunScore {
         ope,
         lost,
         off_target,
+        in_view,
     }
 }
 
@@ -546,5 +567,27 @@ mod tests {
         let s = score(&r);
         assert_eq!((s.lost, s.off_target), (1, 2));
         assert_eq!(s.ope.frames(), 6);
+    }
+
+    #[test]
+    fn in_view_pools_only_the_frames_the_camera_sees() {
+        let truth: Vec<_> = (0..4).map(|i| person(8.0, 0.2 * i as f32, 0.0)).collect();
+        let mut answers = truth.clone();
+        answers[2].center[0] += 1.5; // off target, out of view
+        answers[3].center[0] += 0.2; // in view, overlapping
+        let mut r = run(truth, answers);
+        r.in_view = vec![true, false, false, true];
+        let s = score(&r);
+        assert_eq!((s.ope.frames(), s.in_view.frames()), (4, 2));
+        // The miss is outside the camera's view: the frames in view score higher.
+        assert!(s.in_view.success() > s.ope.success());
+        let mut seen_only = Ope::new();
+        seen_only.add(1.0, 0.0);
+        let (gt, out) = (&r.truth[3], &r.outputs[3].bbox);
+        seen_only.add(iou_3d(out, gt), center_distance(out, gt));
+        assert_eq!(s.in_view, seen_only);
+        // No flags (a folder without images): nothing in view.
+        r.in_view.clear();
+        assert_eq!(score(&r).in_view.frames(), 0);
     }
 }

@@ -31,6 +31,21 @@ pub struct TrackletReport {
     pub lost_frames: usize,
     /// Frames whose box does not touch the person (IoU 0), whatever the tracker answered.
     pub off_target_frames: usize,
+    /// Frames the camera sees the person in, the first included.
+    pub in_view_frames: u32,
+}
+
+/// The scores of the frames the camera sees the person in
+/// ([`camera_view::sees`](super::camera_view::sees)), pooled: the frames where fusing the
+/// camera can make a difference.
+#[derive(Clone, Debug, Serialize)]
+pub struct InView {
+    /// Frames scored.
+    pub frames: u32,
+    /// Success over them, 0–100 (0 when there are none).
+    pub success: f32,
+    /// Precision over them, 0–100.
+    pub precision: f32,
 }
 
 /// The whole evaluation.
@@ -66,6 +81,8 @@ pub struct EvalReport {
     pub precision_curve: Vec<f32>,
     /// The mean horizontal centre error over the frames on target.
     pub centre_bias: CentreBias,
+    /// The frames the camera sees the person in.
+    pub in_view: InView,
     /// Per tracklet.
     pub tracklets: Vec<TrackletReport>,
 }
@@ -73,7 +90,7 @@ pub struct EvalReport {
 impl EvalReport {
     /// Scores `runs`.
     pub fn new(args: &EvalArgs, runs: &[TrackletRun], wall: Duration) -> Self {
-        let mut pooled = Ope::new();
+        let (mut pooled, mut in_view) = (Ope::new(), Ope::new());
         let mut tracklets = Vec::new();
         let (mut lost_frames, mut off_target_frames) = (0, 0);
         let mut tracker_time = Duration::ZERO;
@@ -82,8 +99,10 @@ impl EvalReport {
                 ope,
                 lost,
                 off_target,
+                in_view: seen,
             } = score(run);
             pooled.merge(&ope);
+            in_view.merge(&seen);
             lost_frames += lost;
             off_target_frames += off_target;
             tracker_time += run.tracker_time;
@@ -95,6 +114,7 @@ impl EvalReport {
                 precision: ope.precision(),
                 lost_frames: lost,
                 off_target_frames: off_target,
+                in_view_frames: seen.frames(),
             });
         }
         let fps = pooled.frames() as f64 / tracker_time.as_secs_f64().max(1e-9);
@@ -113,6 +133,11 @@ impl EvalReport {
             success_curve: pooled.success_curve().to_vec(),
             precision_curve: pooled.precision_curve().to_vec(),
             centre_bias: CentreBias::of_runs(runs),
+            in_view: InView {
+                frames: in_view.frames(),
+                success: in_view.success(),
+                precision: in_view.precision(),
+            },
             tracklets,
         }
     }
@@ -120,18 +145,22 @@ impl EvalReport {
     /// The report as aligned text tables.
     pub fn table(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "scene  track  frames  success  precision  lost  off");
+        let _ = writeln!(
+            s,
+            "scene  track  frames  success  precision  lost  off  in view"
+        );
         for t in &self.tracklets {
             let _ = writeln!(
                 s,
-                "{:>5}  {:>5}  {:>6}  {:>7.1}  {:>9.1}  {:>4}  {:>3}",
+                "{:>5}  {:>5}  {:>6}  {:>7.1}  {:>9.1}  {:>4}  {:>3}  {:>7}",
                 t.scene,
                 t.track_id,
                 t.frames,
                 t.success,
                 t.precision,
                 t.lost_frames,
-                t.off_target_frames
+                t.off_target_frames,
+                t.in_view_frames
             );
         }
         let _ = writeln!(s);
@@ -151,6 +180,13 @@ impl EvalReport {
             s,
             "off target {} frames (the box not touching the person)",
             self.off_target_frames
+        );
+        let v = &self.in_view;
+        let _ = writeln!(
+            s,
+            "in view    Success {:.1}, Precision {:.1} over the {} frames the camera sees the \
+             person in",
+            v.success, v.precision, v.frames
         );
         let _ = writeln!(
             s,
