@@ -2,8 +2,7 @@
 # The person the robot follows (track 0 of a robot scene), fused and points only: Success over the
 # six draws of models/draws.sh (the model as it is and `--perturb 1e-5 --perturb-seed 1..5`), per
 # seed, and their mean. The camera looks ahead, at this person; the scene's other tracklets are
-# people crossing around the robot, mostly out of the camera's view. About 3 min on two cores for
-# nine seeds of crowd-crossing.
+# people crossing the robot's path. About 35 s on two cores for three seeds of crowd-crossing.
 # Usage: models/followed.sh WORKDIR MODEL [SCENARIO]   (default crowd-crossing; SEEDS="1 2 3"
 # by default, the folders as models/draws.sh makes them: WORKDIR/val/robot-S, val2/robot-S-N)
 set -euo pipefail

@@ -1,7 +1,7 @@
-//! Which frames the camera sees the person in: what the fused tracker has over points only
-//! there and nowhere else. A robot's camera looks ahead (80° on the robot scenes, 90° on
-//! KITTI's), its LiDAR all round; people crossing behind or beside the robot are tracklets
-//! too, and on them the two trackers are the same tracker.
+//! Which frames the camera sees the person in: where fusing the camera can act on the search.
+//! A robot's camera looks ahead (about 80° across on the robot scenes and on KITTI's), its LiDAR
+//! all round; beside or behind the robot the search region has no camera crop, and only the
+//! first frame's image template is left of the camera.
 
 use std::path::Path;
 
