@@ -41,6 +41,15 @@ fn frame(points: &[Point], i: u64) -> Frame<'_> {
     }
 }
 
+/// A baseline tracker started on a person standing 5 m ahead, and that person's points.
+fn started_on_a_person_5_m_ahead() -> (BaselineTracker, Vec<Point>) {
+    let mut tracker = BaselineTracker::new(BaselineConfig::default());
+    let mut points = Vec::new();
+    person(5.0, 0.0, &mut points);
+    tracker.init(&frame(&points, 0), truth(5.0, 0.0)).unwrap();
+    (tracker, points)
+}
+
 fn assert_sane(b: &Box3) {
     assert!(
         b.center.iter().all(|c| c.is_finite()) && b.yaw.is_finite(),
@@ -77,10 +86,7 @@ fn follows_a_walking_person_past_a_pole() {
 
 #[test]
 fn goes_lost_on_empty_scans_and_recovers() {
-    let mut tracker = BaselineTracker::new(BaselineConfig::default());
-    let mut points = Vec::new();
-    person(5.0, 0.0, &mut points);
-    tracker.init(&frame(&points, 0), truth(5.0, 0.0)).unwrap();
+    let (mut tracker, mut points) = started_on_a_person_5_m_ahead();
     for i in 1..5 {
         assert_eq!(
             tracker.update(&frame(&points, i), None).state,
@@ -106,10 +112,7 @@ fn goes_lost_on_empty_scans_and_recovers() {
 
 #[test]
 fn nan_points_and_nan_odometry_give_no_nan() {
-    let mut tracker = BaselineTracker::new(BaselineConfig::default());
-    let mut points = Vec::new();
-    person(5.0, 0.0, &mut points);
-    tracker.init(&frame(&points, 0), truth(5.0, 0.0)).unwrap();
+    let (mut tracker, points) = started_on_a_person_5_m_ahead();
     let nan = vec![Point::new(f32::NAN, f32::NAN, f32::NAN, f32::NAN); 500];
     let bad_odom = Odometry {
         vx: f32::NAN,
@@ -203,10 +206,7 @@ fn init_refuses_a_box_out_of_reach_and_the_tracker_stays_sane() {
 
 #[test]
 fn absurd_odometry_cannot_carry_the_box_out_of_reach() {
-    let mut tracker = BaselineTracker::new(BaselineConfig::default());
-    let mut points = Vec::new();
-    person(5.0, 0.0, &mut points);
-    tracker.init(&frame(&points, 0), truth(5.0, 0.0)).unwrap();
+    let (mut tracker, points) = started_on_a_person_5_m_ahead();
     // Finite, so `Odometry::previous_to_current` takes it: 3e37 m in one scan.
     let absurd = Odometry {
         vx: 3e38,

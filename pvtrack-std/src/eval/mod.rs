@@ -315,10 +315,9 @@ pub fn run_tracklet(
     } else {
         OdometryLog::new()
     };
-    for (i, label) in tracklet.frames.iter().enumerate() {
+    for (i, (label, image_path)) in tracklet.frames.iter().zip(&image_paths).enumerate() {
         let gt = label.label.to_lidar_box(calib, Rectification::Ignore);
         let points = dir.points(tracklet.scene, label.frame)?;
-        let image_path = dir.image_path(tracklet.scene, label.frame);
         let image = if feeds.image && image_path.exists() {
             Some(dir.image(tracklet.scene, label.frame)?)
         } else {
