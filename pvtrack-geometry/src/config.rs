@@ -27,3 +27,12 @@ pub const IDW_EPSILON: f32 = 1e-8;
 /// Two convex quadrilaterals meet in at most 8 vertices; the rest is headroom
 /// for near-degenerate float cases where a vertex flickers across a clip line.
 pub const CLIP_VERTICES: usize = 16;
+
+/// Side of a scan-matching cell ([`crate::scan_match`]), metres.
+pub const MATCH_CELL: f32 = 0.2;
+/// Cells along each side of a scan-matching grid: 16 m at [`MATCH_CELL`].
+pub const MATCH_CELLS: usize = 80;
+/// Farthest shift tried by scan matching, cells each way (±2 m: 20 m/s at 10 Hz).
+pub const MATCH_REACH: i32 = 10;
+/// Fewest cells that must agree for a scan match to count.
+pub const MATCH_MIN_CELLS: u32 = 20;

@@ -60,6 +60,7 @@ pub mod iou;
 pub mod neighbors;
 mod point;
 pub mod sampling;
+pub mod scan_match;
 
 pub use bbox::{wrap_angle, Box3};
 pub use camera::{Calib, Projection, Rect};
