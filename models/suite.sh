@@ -17,7 +17,8 @@
 # Usage: models/suite.sh WORKDIR [MODEL] [EVAL OPTIONS...]
 #   WORKDIR holds the simulated sets (made here when missing: about 4 GB and 3 minutes);
 #   MODEL defaults to models/pvtrack.pvw; EVAL OPTIONS go to every PVTrack run.
-#   DRAWS=3 (default) sets the draws; JOBS=2 the runs in parallel. The JSON reports land in
+#   DRAWS=3 (default) sets the draws; JOBS=2 the runs in parallel; PVTRACK=BINARY another build
+#   of pvtrack (default target/release/pvtrack); LABEL=NAME the results folder's name. The JSON reports land in
 #   WORKDIR/suite-results/<label>/ and the table is printed and written there as table.txt.
 set -euo pipefail
 WORK=${1:?usage: models/suite.sh WORKDIR [MODEL] [EVAL OPTIONS...]}
@@ -26,7 +27,7 @@ MODEL=${2:-$REPO/models/pvtrack.pvw}
 shift $(($# >= 2 ? 2 : 1))
 OPTIONS="$*"
 DATA=${PVTRACK_DATA:-$REPO/../shared/data}
-P=$REPO/target/release/pvtrack
+P=${PVTRACK:-$REPO/target/release/pvtrack}
 DRAWS=${DRAWS:-3}
 JOBS=${JOBS:-2}
 KITTI_SCENES=11,13,15,16,17

@@ -11,14 +11,13 @@ cargo build --release -p pvtrack-std --manifest-path "$REPO/Cargo.toml"
 P=$REPO/target/release/pvtrack
 mkdir -p "$WORK"
 cd "$WORK"
-# KITTI-resim training scenes 0-16, each over the frame range its pedestrians span
-# (scenes 3, 5, 6 and 8 have none), and validation scene 17.
-for sr in 0:0-153 1:130-376 2:53-232 4:190-305 7:152-667 9:143-171 10:159-218 11:0-56 \
-          12:13-76 13:5-339 14:0-60 15:0-236 16:0-208; do
+# KITTI-resim training scenes, each over the frame range its pedestrians span (scenes 3, 5, 6
+# and 8 have none). Scenes 11, 13, 15, 16 and 17 are the validation suite's (models/suite.sh):
+# nothing here trains on them or picks the exported epoch by them; scene 14 picks the epoch.
+for sr in 0:0-153 1:130-376 2:53-232 4:190-305 7:152-667 9:143-171 10:159-218 12:13-76 14:0-60; do
   s=${sr%%:*}; r=${sr##*:}
   [ -d kitti-$s ] || $P sim kitti --labels "$LABELS" --scenes $s --frames $r --out kitti-$s
 done
-[ -d kitti-val ] || $P sim kitti --labels "$LABELS" --scenes 17-18 --out kitti-val
 # Robot scenes, every scenario, 16 and 64 beams, 150 scans each (seed 100; evaluation uses seed 1).
 ROBOT=()
 for sc in open-field slope grove corridor crowd-crossing night stairs; do
@@ -28,8 +27,8 @@ for sc in open-field slope grove corridor crowd-crossing night stairs; do
   done
 done
 KITTI=()
-for s in 0 1 2 4 7 9 10 11 12 13 14 15 16; do KITTI+=(--data kitti-$s); done
-$P train "${KITTI[@]}" "${ROBOT[@]}" --val kitti-val --val-scenes 17 \
+for s in 0 1 2 4 7 9 10 12; do KITTI+=(--data kitti-$s); done
+$P train "${KITTI[@]}" "${ROBOT[@]}" --val kitti-14 --val-scenes 14 \
   --epochs 12 --decay-every 5 --lr 5e-4 --batch 32 --seed 1 \
   --out "$REPO/models/pvtrack.pvw" --checkpoint "$WORK/pvtrack.ckpt" "${@:2}"
 # The model's centre sits short of the person along the line from the LiDAR: measure the

@@ -128,6 +128,9 @@ pub struct Shift {
     /// The best score away from the peak (more than a cell off), as a share of the peak's:
     /// near 1 where the grid repeats (a long bare wall) and the shift is a guess.
     pub ambiguity: f32,
+    /// The score of no motion at all as a share of the peak's: near 1 where the world stayed
+    /// put (or moved less than a cell) and the peak is a sub-cell wobble.
+    pub at_rest: f32,
 }
 
 /// The translation (at most [`MATCH_REACH`] cells each way) that best lays `earlier` onto
@@ -192,10 +195,12 @@ pub fn match_shift(earlier: &Occupancy, later: &Occupancy, max_ambiguity: f32) -
         a as f32 - MATCH_REACH as f32 + fx,
         b as f32 - MATCH_REACH as f32 + fy,
     ];
+    let centre = MATCH_REACH as usize;
     Some(Shift {
         metres: cells.map(|c| c * MATCH_CELL),
         agreeing: peak,
         ambiguity,
+        at_rest: scores[centre][centre] as f32 / peak as f32,
     })
 }
 

@@ -144,6 +144,10 @@ pub const GROUND_RADIUS: f32 = 0.6;
 /// Fastest a person is carried while the tracker compensates a missing target (a brisk run),
 /// metres per second.
 pub const MAX_PERSON_SPEED: f32 = 3.0;
+/// Most the world's motion around the target may change from one scan to the next without
+/// odometry, metres: 0.3 m in 0.1 s is 30 m/s² for a car, past any braking, so a larger change
+/// is the scan matcher following a crowd, not the car.
+pub const MAX_EGO_STEP_CHANGE: f32 = 0.3;
 /// Below this speed a person's heading is not taken from their motion (standing, shuffling),
 /// metres per second.
 pub const MIN_WALKING_SPEED: f32 = 0.4;

@@ -152,6 +152,10 @@ pub struct EvalArgs {
     /// for `--tracker pvtrack`.
     #[arg(long, value_parser = non_negative)]
     pub occlusion_radius: Option<f32>,
+    /// Override the largest ambiguity of a scan match used to move the box when no odometry is
+    /// given (`PvTrackerConfig::match_ambiguity`; 0: no scan matching), for `--tracker pvtrack`.
+    #[arg(long, value_parser = non_negative)]
+    pub match_ambiguity: Option<f32>,
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -197,6 +201,7 @@ impl EvalArgs {
             min_image_contrast: None,
             range_offset: None,
             occlusion_radius: None,
+            match_ambiguity: None,
             json: false,
             plot: false,
             out: PathBuf::from("out/eval"),
@@ -268,6 +273,9 @@ fn run_tracklet_with(
             }
             if let Some(radius) = args.occlusion_radius {
                 config.occlusion_radius = radius;
+            }
+            if let Some(ambiguity) = args.match_ambiguity {
+                config.match_ambiguity = ambiguity;
             }
             let mut tracker = Box::new(PvTracker::new(network, &mut storage, config));
             let feeds = Feeds {

@@ -7,6 +7,7 @@
 //! the LiDAR frame. The network sees the region in the reference box's canonical frame.
 
 use pvtrack_geometry::crop::{crop_template, resample};
+use pvtrack_geometry::scan_match::{match_shift, Occupancy};
 use pvtrack_geometry::{Box3, Calib, Isometry, Point};
 
 use crate::anti_shake::{AntiShake, AntiShakeConfig};
@@ -146,6 +147,12 @@ pub struct PvTrackerConfig {
     /// 75.3 / 72.6; without the lean 73.2 / 72.5; without the rule 75.3 / 72.3 (crowd-crossing
     /// 63.0 → 61.2).
     pub occlusion_radius: f32,
+    /// Without odometry, the previous box is moved by how the world around it moved since the
+    /// previous scan ([`pvtrack_geometry::scan_match`]): a car-mounted LiDAR sees a pedestrian
+    /// jump by the car's own motion. A match is used when its second-best peak scores less than
+    /// this share of the best (1: any match; 0 or NaN: never matched, the box stays where it
+    /// was).
+    pub match_ambiguity: f32,
 }
 
 impl PvTrackerConfig {
@@ -161,6 +168,7 @@ impl PvTrackerConfig {
         min_image_contrast: 16.0,
         range_offset: 0.027,
         occlusion_radius: 0.3,
+        match_ambiguity: 0.9,
     };
 }
 
@@ -177,6 +185,10 @@ struct Tracked {
     last_time_us: u64,
     /// The levelling (IMU roll and pitch) of the scan `bbox` is in, when the odometry gave it.
     attitude: Option<Isometry>,
+    /// Without odometry: the world's step around the target kept as the car's pace (x, y,
+    /// metres a scan), and the one measured at the last scan ([`ego_step`]).
+    ego_step: Option<[f32; 2]>,
+    measured_step: Option<[f32; 2]>,
 }
 
 /// A branch's points, cells and camera crop.
@@ -237,6 +249,8 @@ struct Buffers {
     first_points: [Point; NET_TEMPLATE_POINTS],
     latest_points: [Point; NET_TEMPLATE_POINTS],
     merged: [Point; 2 * NET_TEMPLATE_POINTS],
+    /// The previous scan's bird's-eye occupancy around the target, for scan matching.
+    world: Occupancy,
 }
 
 /// Everything large a [`PvTracker`] works in: the network's activation arena (256 KiB) and the
@@ -259,6 +273,7 @@ impl PvStorage {
                 first_points: [ORIGIN; NET_TEMPLATE_POINTS],
                 latest_points: [ORIGIN; NET_TEMPLATE_POINTS],
                 merged: [ORIGIN; 2 * NET_TEMPLATE_POINTS],
+                world: Occupancy::EMPTY,
             },
         }
     }
@@ -382,6 +397,7 @@ impl SingleTracker for PvTracker<'_, '_> {
         self.first = target;
         self.first_calib = frame.calib.copied();
         self.first_valid = self.template_crop(frame.points, &target, false);
+        self.buf.world = world_around(frame.points, &target);
         self.latest_valid = false;
 
         // The image template: the camera crop of the first box's template region.
@@ -412,6 +428,8 @@ impl SingleTracker for PvTracker<'_, '_> {
             bbox: target,
             last_time_us: frame.timestamp_us,
             attitude: None,
+            ego_step: None,
+            measured_step: None,
         });
         Ok(())
     }
@@ -426,6 +444,74 @@ impl SingleTracker for PvTracker<'_, '_> {
         };
         let proposals = self.infer();
         self.conclude(frame, &prepared, &proposals)
+    }
+}
+
+/// Where the scan matcher looks for the world's motion around `b` (sensor frame): returns from
+/// 0.3 to 3 m above the box's bottom (walls, poles, cars, trunks; not the ground, whose rings
+/// move with the sensor), outside 1 m of the box (the person and whoever walks beside them).
+fn world_around(points: &[Point], b: &Box3) -> Occupancy {
+    let bottom = b.center[2] - 0.5 * b.h;
+    Occupancy::around(
+        points,
+        [b.center[0], b.center[1]],
+        bottom + 0.3,
+        bottom + 3.0,
+        1.0,
+    )
+}
+
+/// How the world around `b` moved from the scan `earlier` to the scan `later` (both in the
+/// sensor frame), as the loop measures it when no odometry is given: a horizontal translation
+/// in metres, `None` when the match is refused ([`match_shift`], `max_ambiguity` as
+/// [`PvTrackerConfig::match_ambiguity`]). The trainer carries its previous box by it so that
+/// training meets the offsets the loop meets.
+pub fn world_motion(
+    earlier: &[Point],
+    later: &[Point],
+    b: &Box3,
+    max_ambiguity: f32,
+) -> Option<Isometry> {
+    if !(max_ambiguity > 0.0) {
+        return None;
+    }
+    let [dx, dy] = world_step(
+        &world_around(earlier, b),
+        &world_around(later, b),
+        max_ambiguity,
+    )?;
+    Some(Isometry::translation(dx, dy, 0.0))
+}
+
+/// The translation (x, y, metres) the world made between the grids `earlier` and `later`:
+/// `None` when the match is refused, zero when standing still scores within `max_ambiguity`
+/// of the best match (the sensor barely moved; the network's view covers the person's own
+/// step, and a sub-cell shift would only add the matcher's noise).
+fn world_step(earlier: &Occupancy, later: &Occupancy, max_ambiguity: f32) -> Option<[f32; 2]> {
+    let shift = match_shift(earlier, later, max_ambiguity)?;
+    Some(if shift.at_rest < max_ambiguity {
+        shift.metres
+    } else {
+        [0.0; 2]
+    })
+}
+
+/// The scan's world step given what was measured now (`measured`, [`world_step`]) and the
+/// pace kept so far (`kept`) and measured last (`last`): the measurement when it is the first,
+/// or within [`MAX_EGO_STEP_CHANGE`] of the pace or of the last measurement (two in a row
+/// confirm a new pace); otherwise, and when the match was refused, the pace kept (a car does
+/// not stop or start between two scans).
+fn ego_step(
+    measured: Option<[f32; 2]>,
+    kept: Option<[f32; 2]>,
+    last: Option<[f32; 2]>,
+) -> Option<[f32; 2]> {
+    let near = |a: [f32; 2], b: Option<[f32; 2]>| {
+        b.is_some_and(|b| libm::hypotf(a[0] - b[0], a[1] - b[1]) <= MAX_EGO_STEP_CHANGE)
+    };
+    match measured {
+        Some(m) if kept.is_none() || near(m, kept) || near(m, last) => Some(m),
+        _ => kept,
     }
 }
 
@@ -492,6 +578,22 @@ mod tests {
             }
         }
         (out, n)
+    }
+
+    #[test]
+    fn the_ego_pace_ignores_one_wrong_match_and_takes_two_that_agree() {
+        let pace = Some([1.0, 0.0]);
+        // The first measurement sets the pace; a refused match keeps it.
+        assert_eq!(ego_step(Some([1.0, 0.0]), None, None), pace);
+        assert_eq!(ego_step(None, pace, Some([1.0, 0.0])), pace);
+        // One outlier is ignored, a second one next to it confirms the new pace.
+        assert_eq!(ego_step(Some([0.0, 1.5]), pace, Some([1.1, 0.0])), pace);
+        assert_eq!(
+            ego_step(Some([0.1, 1.4]), pace, Some([0.0, 1.5])),
+            Some([0.1, 1.4])
+        );
+        // A small change of pace is followed at once.
+        assert_eq!(ego_step(Some([1.2, 0.1]), pace, None), Some([1.2, 0.1]));
     }
 
     #[test]

@@ -69,6 +69,24 @@ impl PvTracker<'_, '_> {
                 level = now;
                 t.attitude = Some(now);
             }
+        } else {
+            // No odometry: move the box as the world around it moved.
+            let world = super::world_around(frame.points, &t.bbox);
+            let limit = self.config.match_ambiguity;
+            let measured = (limit > 0.0)
+                .then(|| super::world_step(&self.buf.world, &world, limit))
+                .flatten();
+            self.buf.world = world;
+            t.ego_step = super::ego_step(measured, t.ego_step, t.measured_step);
+            t.measured_step = measured;
+            if let Some([dx, dy]) = t.ego_step.filter(|s| s != &[0.0; 2]) {
+                let motion = Isometry::translation(dx, dy, 0.0);
+                let moved = t.bbox.transformed(&motion);
+                if reachable(&moved) {
+                    t.bbox = moved;
+                    self.anti_shake.transform(&motion);
+                }
+            }
         }
         let compensating = self.config.ablation.anti_shake && self.anti_shake.missing() > 0;
         if compensating {
@@ -101,6 +119,8 @@ impl PvTracker<'_, '_> {
             bbox: reference,
             last_time_us: frame.timestamp_us,
             attitude: None,
+            ego_step: None,
+            measured_step: None,
         };
         let level = attitude.map_or_else(Isometry::identity, Odometry::gravity_alignment);
         self.prepare_search(frame, tracked, DEFAULT_SCAN_PERIOD, &level, false)

@@ -4,7 +4,8 @@
 //!   slightly perturbed, as the tracker's own previous answer would be);
 //! - the search region is centred on a box perturbed around the truth: half the samples by
 //!   Gaussian noise around the current truth, half around the previous truth carried over by
-//!   the odometry (the offset the tracker really meets from one scan to the next);
+//!   the odometry, or without odometry by the world's motion around it as the loop measures it
+//!   (`world_motion`): the offset the tracker really meets from one scan to the next;
 //! - augmentation: a small tilt of the scan about the target (platform shake), point dropout,
 //!   colour jitter of the camera crops, and whole inputs or stages dropped so the runtime
 //!   ablation switches meet inputs the model has seen; optionally the whole sample mirrored
@@ -16,7 +17,7 @@ use pvtrack_nn::Weights;
 use pvtrack_tracker::network::{
     container_len, random_init, write_container, BranchInput, Network, Stages,
 };
-use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
+use pvtrack_tracker::pvtrack::{world_motion, PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, SingleTracker};
 
 use super::data::{TrackFrame, Tracklet};
@@ -251,12 +252,19 @@ impl SampleMaker<'_, '_> {
         let reference = if chance(rng, 0.5) {
             perturbed(&current.truth, rng, xy, yaw)
         } else {
-            // Where the tracker would look: the previous truth, moved by the ego-motion.
+            // Where the tracker would look: the previous truth, moved by the ego-motion, or
+            // without odometry by the world's motion around it, as the loop does.
             let dt = current.timestamp_us.saturating_sub(previous.timestamp_us) as f32 * 1e-6;
-            let carried = match &current.odometry {
-                Some(odom) => previous.truth.transformed(&odom.previous_to_current(dt)),
-                None => previous.truth,
+            let motion = match &current.odometry {
+                Some(odom) => Some(odom.previous_to_current(dt)),
+                None => world_motion(
+                    &previous.points,
+                    &current.points,
+                    &previous.truth,
+                    PvTrackerConfig::DEFAULT.match_ambiguity,
+                ),
             };
+            let carried = motion.map_or(previous.truth, |m| previous.truth.transformed(&m));
             perturbed(&carried, rng, xy / 3.0, yaw / 3.0)
         };
         let neighbour = if augment.distractor > 0.0 && chance(rng, augment.distractor) {
