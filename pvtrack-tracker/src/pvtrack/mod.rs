@@ -166,7 +166,7 @@ impl PvTrackerConfig {
         footprint_exempt_radius: 0.25,
         centre_gain: 0.8,
         min_image_contrast: 16.0,
-        range_offset: 0.027,
+        range_offset: 0.029,
         occlusion_radius: 0.3,
         match_ambiguity: 0.9,
     };
