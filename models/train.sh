@@ -7,7 +7,7 @@ set -euo pipefail
 WORK=${1:?usage: models/train.sh WORKDIR}
 REPO=$(cd "$(dirname "$0")/.." && pwd)
 LABELS=${PVTRACK_DATA:-$REPO/../shared/data}/kitti/tracking/training
-cargo build --release -p pvtrack-std --manifest-path "$REPO/Cargo.toml"
+cargo build --release -p pvtrack-cli --manifest-path "$REPO/Cargo.toml"
 P=$REPO/target/release/pvtrack
 mkdir -p "$WORK"
 cd "$WORK"

@@ -1,22 +1,15 @@
-//! PVTrack on Linux: datasets, sensor drivers, link transports, evaluation.
+//! PVTrack on Linux, the library: LiDAR sources (pcap files, UDP), camera
+//! frames, LiDAR–camera sync, KITTI and PCD I/O, model files, and the robot
+//! link's serial and CAN transports.
+//!
+//! The `pvtrack` command line that uses all this is the `pvtrack-cli` crate;
+//! this one carries no CLI, no training and no simulator.
 #![deny(missing_docs)]
 
-pub mod bench;
-pub mod calibrate;
 pub mod camera;
-pub mod data_dir;
-pub mod demo;
-pub mod eval;
-mod flag_value;
 pub mod kitti;
 pub mod lidar;
 pub mod link;
 pub mod model;
 pub mod pcd;
-pub mod picture;
-pub mod quantize;
-pub mod replay;
-pub mod show_frame;
-pub mod sim_cli;
 pub mod sync;
-pub mod train_cli;

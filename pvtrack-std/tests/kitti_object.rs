@@ -3,7 +3,7 @@
 use std::f32::consts::FRAC_PI_2;
 
 use pvtrack_geometry::{wrap_angle, Box3, Projection, Vec3};
-use pvtrack_std::data_dir::require;
+use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{Category, KittiDir, Label, ObjectDir, Rectification, TrackingDir};
 
 fn object_dir() -> Option<ObjectDir> {

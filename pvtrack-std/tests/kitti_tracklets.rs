@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use pvtrack_std::data_dir::require;
+use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{
     count_by_category, kitti_info, parse_label_02, read_tracklets, scene_tracklets, Category,
     KittiDir, TrackingDir, TrackletCount,

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use pvtrack_std::data_dir::require;
+use pvtrack_testkit::data::require;
 use pvtrack_std::lidar::capture::{PacketSource, PcapSource};
 use pvtrack_std::lidar::scan::{ReturnSelection, Scan, ScanAssembler, ScanConfig};
 use pvtrack_std::lidar::source::LidarSource;

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use embedded_can::{blocking::Can, Frame, Id, StandardId};
 use pvtrack_std::link::noise::SplitMix64;
-use pvtrack_std::link::test_cmd::{self_test, test_target};
+use pvtrack_std::link::self_test::{self_test, test_target};
 use pvtrack_std::link::LinkSpec;
 use pvtrack_tracker::link::{CanLink, LinkError};
 

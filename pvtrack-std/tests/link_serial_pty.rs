@@ -5,7 +5,7 @@ use std::thread;
 use std::time::Duration;
 
 use pvtrack_std::link::serial::{link_over, pty_pair};
-use pvtrack_std::link::test_cmd::{self_test, test_target};
+use pvtrack_std::link::self_test::{self_test, test_target};
 use pvtrack_std::link::LinkSpec;
 use pvtrack_tracker::link::{Heartbeat, Message, Node};
 

@@ -1,4 +1,6 @@
-//! The PVTrack tracker: tracking loop, OPE metrics and the robot link.
+//! The PVTrack tracker: the network, the tracking loop, the classical
+//! baseline, OPE metrics, the recording format, and the conversion of its
+//! answers into the robot link's messages ([`reporter`]).
 #![cfg_attr(not(test), no_std)]
 #![deny(missing_docs)]
 
@@ -8,7 +10,6 @@ pub mod config;
 mod error;
 mod frame;
 pub mod kalman;
-pub mod link;
 pub mod metrics;
 pub mod network;
 pub mod pvtrack;

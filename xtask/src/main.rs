@@ -10,7 +10,12 @@ mod host;
 mod scene;
 
 pub(crate) const NO_STD_TARGET: &str = "thumbv7em-none-eabihf";
-const CORE_CRATES: [&str; 3] = ["pvtrack-geometry", "pvtrack-nn", "pvtrack-tracker"];
+const CORE_CRATES: [&str; 4] = [
+    "pvtrack-geometry",
+    "pvtrack-nn",
+    "pvtrack-link",
+    "pvtrack-tracker",
+];
 
 fn main() -> ExitCode {
     let task = std::env::args().nth(1).unwrap_or_default();

@@ -21,7 +21,7 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hprint, hprintln};
 use pvtrack_geometry::{Box3, Point};
-use pvtrack_tracker::link::{encode_wire, WIRE_CAPACITY};
+use pvtrack_link::{encode_wire, WIRE_CAPACITY};
 use pvtrack_tracker::recording::camera::CameraFrames;
 use pvtrack_tracker::recording::Recording;
 use pvtrack_tracker::reporter::TargetReporter;

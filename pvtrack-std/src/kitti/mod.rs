@@ -20,7 +20,7 @@ mod velodyne;
 
 pub use calib::{format_calib, parse_calib, read_calib, write_calib};
 pub use error::KittiError;
-pub use info::{kitti_info, run_kitti_info, KittiInfoArgs, SceneList};
+pub use info::{kitti_info, SceneList};
 pub use label::{
     format_label_02, format_label_2, parse_label_02, parse_label_2, read_label_02, read_label_2,
     write_label_02, write_label_2, Category, Label, Rectification, TrackLabel,

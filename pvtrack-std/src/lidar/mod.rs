@@ -12,7 +12,6 @@
 //! `y = −r·cos(el)·sin(az)` (what Velodyne's manual calls Y and −X).
 
 pub mod capture;
-pub mod decode_cmd;
 pub mod qt64;
 pub mod rs16;
 pub mod scan;
@@ -298,7 +297,7 @@ impl fmt::Display for SkipStats {
 }
 
 /// The sensor models we decode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LidarModel {
     /// Velodyne VLP-16 (Puck).
     Vlp16,

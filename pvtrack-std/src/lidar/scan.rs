@@ -9,7 +9,7 @@
 use super::{Decoder, LidarPoint, SkipStats, FULL_TURN_CDEG, HOUR_NS};
 
 /// Which echoes of a dual-return sensor go into the scan.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ReturnSelection {
     /// Every echo (both of a dual pair, an identical pair once).
     #[default]

@@ -7,8 +7,8 @@
 
 pub mod can;
 pub mod noise;
+pub mod self_test;
 pub mod serial;
-pub mod test_cmd;
 
 use std::fmt;
 use std::path::PathBuf;

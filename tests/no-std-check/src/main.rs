@@ -42,7 +42,7 @@ fn nn_check(x: f32) -> f32 {
 /// back by the stream decoder, and cut into CAN segments and reassembled:
 /// pulls the link's postcard, COBS and CRC code into the link check.
 fn link_check(b: &Box3) -> f32 {
-    use pvtrack_tracker::link::{
+    use pvtrack_link::{
         can, encode_frame, encode_wire, FrameDecoder, Message, Reassembler, TargetState,
         TrackState, MAX_FRAME_LEN, WIRE_CAPACITY,
     };
@@ -50,7 +50,7 @@ fn link_check(b: &Box3) -> f32 {
     let msg = Message::Target(TargetState {
         seq: 1,
         time_us: 100_000,
-        bbox: (*b).into(),
+        bbox: pvtrack_tracker::reporter::wire_box(b),
         velocity: [1.0, 0.0, 0.0],
         confidence: 0.9,
         state: TrackState::Tracking,

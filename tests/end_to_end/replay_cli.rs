@@ -1,0 +1,176 @@
+//! `pvtrack replay` and `pvtrack live` end to end on the real captures:
+//! decode, track (the baseline: no trained model ships yet), and report
+//! every scan's target state over a pty link whose far end decodes them.
+
+use std::net::UdpSocket;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use pvtrack_testkit::data::require;
+use pvtrack_std::lidar::capture::{PacketSource, PcapSource};
+use pvtrack_std::lidar::SkipStats;
+
+const INIT: &str = "4,0,-0.5,0.5,0.6,1.7,0";
+
+fn pvtrack() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+}
+
+#[test]
+fn replay_vlp16_capture_reports_every_scan_over_a_pty() {
+    let Some(dir) = require("lidar/nebula-vlp16") else {
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let results = tmp.path().join("replay.csv");
+    let out = pvtrack()
+        .args([
+            "replay", "--lidar", "vlp16", "--link", "pty", "--init", INIT,
+        ])
+        .arg("--pcap")
+        .arg(dir.join("packets.pcap"))
+        .arg("--calib")
+        .arg(dir.join("VLP16.yaml"))
+        .arg("--results")
+        .arg(&results)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // 603 packets of 4 bag messages assemble into 5 scans (the partial ones at both ends included).
+    assert!(stdout.contains("5 scans"), "{stdout}");
+    assert!(
+        stdout.contains("sent 5 target states, the far end decoded 5"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(&results).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 5);
+    for row in rows {
+        let fields: Vec<&str> = row.split(',').collect();
+        assert_eq!(fields.len(), 11, "{row}");
+        for f in &fields[3..] {
+            assert!(f.parse::<f32>().unwrap().is_finite(), "{row}");
+        }
+    }
+}
+
+#[test]
+fn replay_refuses_bad_arguments_with_a_reason() {
+    let Some(dir) = require("lidar/nebula-qt64") else {
+        return;
+    };
+    let pcap = dir.join("packets.pcap");
+    let short = pvtrack()
+        .args([
+            "replay",
+            "--lidar",
+            "qt64",
+            "--init",
+            "4,0,-0.5,0.5,0.6,1.7",
+        ])
+        .arg("--pcap")
+        .arg(&pcap)
+        .output()
+        .unwrap();
+    assert!(!short.status.success());
+    assert!(String::from_utf8_lossy(&short.stderr).contains("expected 7 numbers"));
+    let flat = pvtrack()
+        .args([
+            "replay",
+            "--lidar",
+            "qt64",
+            "--init",
+            "4,0,-0.5,0.5,0,1.7,0",
+        ])
+        .arg("--pcap")
+        .arg(&pcap)
+        .output()
+        .unwrap();
+    assert!(!flat.status.success());
+    let no_calib = pvtrack()
+        .args(["replay", "--lidar", "qt64", "--init", INIT])
+        .arg("--pcap")
+        .arg(&pcap)
+        .output()
+        .unwrap();
+    assert!(!no_calib.status.success());
+    let msg = String::from_utf8_lossy(&no_calib.stderr).to_lowercase();
+    assert!(msg.contains("calib"), "{msg}");
+    let images = pvtrack()
+        .args(["replay", "--lidar", "qt64", "--init", INIT])
+        .arg("--pcap")
+        .arg(&pcap)
+        .arg("--calib")
+        .arg(dir.join("PandarQT64.csv"))
+        .args(["--images", "/nonexistent"])
+        .output()
+        .unwrap();
+    assert!(!images.status.success());
+    assert!(String::from_utf8_lossy(&images.stderr).contains("--camera-calib"));
+}
+
+#[test]
+fn live_tracks_packets_sent_over_udp_on_loopback() {
+    let Some(dir) = require("lidar/nebula-vlp16") else {
+        return;
+    };
+    // A free port on loopback for the tracker to listen on.
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let child = pvtrack()
+        .args([
+            "live",
+            "--lidar",
+            "vlp16",
+            "--bind",
+            "127.0.0.1",
+            "--idle-timeout-s",
+            "1.5",
+            "--link",
+            "pty",
+            "--init",
+            INIT,
+        ])
+        .args(["--lidar-port", &port.to_string()])
+        .arg("--calib")
+        .arg(dir.join("VLP16.yaml"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut pcap = PcapSource::open(&dir.join("packets.pcap"), Some(2368)).unwrap();
+    let (mut payload, mut stats, mut sent) = (Vec::new(), SkipStats::default(), 0);
+    while let Some(_time) = pcap.next_packet(&mut payload, &mut stats).unwrap() {
+        sender.send_to(&payload, ("127.0.0.1", port)).unwrap();
+        sent += 1;
+        if sent % 50 == 0 {
+            std::thread::sleep(Duration::from_millis(5)); // do not overrun the socket buffer
+        }
+    }
+    assert_eq!(sent, 603);
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let scans: usize = stdout.split_whitespace().next().unwrap().parse().unwrap();
+    assert!(scans >= 4, "{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "sent {scans} target states, the far end decoded {scans}"
+        )),
+        "{stdout}"
+    );
+}
