@@ -4,7 +4,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use pvtrack_tracker::link::{
+use pvtrack_link::{
     decode_frame, encode_frame, encode_wire, FrameDecoder, Message, Reassembler, MAX_FRAME_LEN,
     WIRE_CAPACITY,
 };

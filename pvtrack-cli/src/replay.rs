@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use pvtrack_geometry::{Box3, Calib, Point};
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
-use pvtrack_tracker::link::{FrameDecoder, Message};
+use pvtrack_link::{FrameDecoder, Message};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::reporter::TargetReporter;
 use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackState};

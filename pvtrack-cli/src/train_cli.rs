@@ -15,7 +15,7 @@ use pvtrack_train::train::{
 };
 use rayon::prelude::*;
 
-use crate::eval::odometry::read_odometry;
+use pvtrack_std::kitti::read_odometry;
 use crate::eval::FRAME_PERIOD_US;
 use pvtrack_std::kitti::{read_tracklets, Category, KittiDir, Rectification, SceneList, TrackingDir};
 

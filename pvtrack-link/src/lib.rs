@@ -8,9 +8,8 @@
 //!   [`FrameDecoder`]); CAN cuts the frame into segments ([`can`]).
 //! - Transports: [`SerialLink`] over `embedded-io`, [`CanLink`] over
 //!   `embedded-can`.
-//! - With the `std` feature, Linux ends for them: serial ports and
-//!   pseudo-terminals, SocketCAN, a loopback self-test, and a noisy channel
-//!   for tests ([`linux`], [`noise`]).
+//! - The Linux ends of both (serial ports and pseudo-terminals, SocketCAN)
+//!   are `pvtrack-std`'s `link` module.
 //!
 //! ```
 //! use pvtrack_link::{encode_wire, FrameDecoder, Message, Heartbeat, Node, WIRE_CAPACITY};
@@ -21,7 +20,7 @@
 //! let decoded: Vec<_> = wire[..len].iter().filter_map(|&b| decoder.push(b)).collect();
 //! assert_eq!(decoded, [Ok(msg)]);
 //! ```
-#![cfg_attr(not(any(test, feature = "std")), no_std)]
+#![cfg_attr(not(test), no_std)]
 #![deny(missing_docs)]
 
 pub mod can;
@@ -38,11 +37,6 @@ pub use message::{
     TrackState, WireBox,
 };
 pub use serial::SerialLink;
-
-#[cfg(feature = "std")]
-pub mod linux;
-#[cfg(feature = "std")]
-pub mod noise;
 
 /// The protocol version this build speaks; the first byte of every frame.
 pub const PROTOCOL_VERSION: u8 = 1;

@@ -3,7 +3,7 @@
 //! (garbage before it or not) is.
 
 use pvtrack_std::link::noise::{noisy_stream, Noise, SplitMix64};
-use pvtrack_tracker::link::{
+use pvtrack_link::{
     Command, FaultCode, FaultReport, FrameDecoder, Heartbeat, Message, Node, Odometry, Parameter,
     TargetState, TrackState, WireBox,
 };

@@ -6,7 +6,6 @@
 
 pub mod bias;
 pub mod camera_view;
-pub mod odometry;
 pub mod plot;
 pub mod render;
 mod report;
@@ -27,7 +26,7 @@ use pvtrack_std::kitti::{
     read_tracklets, Category, KittiDir, KittiError, Rectification, SceneList, TrackingDir, Tracklet,
 };
 
-pub use odometry::{parse_odometry, read_odometry, OdometryLog};
+pub use pvtrack_std::kitti::{parse_odometry, read_odometry, OdometryLog};
 pub use report::{EvalReport, InView, TrackletReport};
 
 /// Scan period of a KITTI tracking sequence (10 Hz), microseconds.

@@ -15,6 +15,7 @@ mod info;
 mod io;
 mod label;
 mod layout;
+mod odometry;
 mod tracklets;
 mod velodyne;
 
@@ -26,5 +27,6 @@ pub use label::{
     write_label_02, write_label_2, Category, Label, Rectification, TrackLabel,
 };
 pub use layout::{read_image, write_image, KittiDir, ObjectDir, TrackingDir};
+pub use odometry::{parse_odometry, read_odometry, OdometryLog};
 pub use tracklets::{count_by_category, read_tracklets, scene_tracklets, Tracklet, TrackletCount};
 pub use velodyne::{encode_velodyne, parse_velodyne, read_velodyne, write_velodyne, POINT_BYTES};

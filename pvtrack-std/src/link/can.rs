@@ -7,7 +7,7 @@
 use std::time::{Duration, Instant};
 
 use embedded_can::{Id, StandardId};
-use pvtrack_tracker::link::{CanLink, Clock};
+use pvtrack_link::{CanLink, Clock};
 use socketcan::{CanFdSocket, CanSocket, Socket};
 
 use super::LinkSetupError;

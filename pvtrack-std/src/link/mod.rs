@@ -14,7 +14,7 @@ use std::fmt;
 use std::path::PathBuf;
 use std::str::FromStr;
 
-pub use pvtrack_tracker::link::{CanLink, LinkStats, Message, SerialLink};
+pub use pvtrack_link::{CanLink, LinkStats, Message, SerialLink};
 
 /// Baud rate when a `serial:` spec names none.
 pub const DEFAULT_BAUD: u32 = 115_200;

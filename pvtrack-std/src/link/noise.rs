@@ -2,7 +2,7 @@
 //! garbage bursts, and a stream of frames that records which ones survived
 //! intact — so a test can demand that exactly those are accepted.
 
-use pvtrack_tracker::link::{encode_wire, Message, WIRE_CAPACITY};
+use pvtrack_link::{encode_wire, Message, WIRE_CAPACITY};
 
 /// SplitMix64: a tiny seeded generator (statistically fine for noise; not
 /// for cryptography).

@@ -14,7 +14,7 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use embedded_can::blocking::Can;
-use pvtrack_tracker::link::{
+use pvtrack_link::{
     CanLink, LinkError, LinkStats, Message, SerialLink, TargetState, TrackState, WireBox,
 };
 use serialport::{SerialPort, TTYPort};

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use embedded_io_adapters::std::FromStd;
-use pvtrack_tracker::link::SerialLink;
+use pvtrack_link::SerialLink;
 use serialport::{SerialPort, TTYPort};
 
 use super::LinkSetupError;

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use pvtrack_tracker::Odometry;
 
-use pvtrack_std::kitti::KittiError;
+use super::KittiError;
 
 /// The columns the tracker uses, as the file's header names them.
 const COLUMNS: [&str; 8] = [
