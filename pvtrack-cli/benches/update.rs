@@ -12,8 +12,8 @@
 use std::hint::black_box;
 
 use criterion::Criterion;
-use pvtrack_geometry::Point;
 use pvtrack_cli::bench::{bench_model, robot_scene};
+use pvtrack_geometry::Point;
 use pvtrack_tracker::network::{BranchInput, NetworkArena, Stages};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::SingleTracker;

@@ -9,9 +9,9 @@ use pvtrack_sim::robot::TARGET_ID;
 
 use crate::eval::render::render_frame;
 use crate::eval::{evaluate, plot, EvalArgs};
+use crate::sim_cli::{sim_robot, SimRobotArgs};
 use pvtrack_std::kitti::{write_image, TrackingDir};
 use pvtrack_std::model::SHIPPED_MODEL;
-use crate::sim_cli::{sim_robot, SimRobotArgs};
 
 /// Arguments of `pvtrack demo`.
 #[derive(Clone, Debug, clap::Args)]

@@ -40,4 +40,3 @@ pub fn run_kitti_info(args: &KittiInfoArgs) -> Result<(), Box<dyn std::error::Er
     }
     Ok(())
 }
-

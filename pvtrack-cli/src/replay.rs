@@ -15,8 +15,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use pvtrack_geometry::{Box3, Calib, Point};
-use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
 use pvtrack_link::{FrameDecoder, Message};
+use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::reporter::TargetReporter;
 use pvtrack_tracker::{Frame, ImageView, SingleTracker, TrackState};
@@ -210,7 +210,9 @@ impl RobotLink {
                 Self::Can(Box::new(move |m| can.send(m).map_err(|e| format!("{e:?}"))))
             }
             LinkSpec::CanFd { iface } => {
-                use pvtrack_std::link::can::{open_can_fd, standard_id, ROBOT_TX_ID, TRACKER_TX_ID};
+                use pvtrack_std::link::can::{
+                    open_can_fd, standard_id, ROBOT_TX_ID, TRACKER_TX_ID,
+                };
                 let mut can = open_can_fd(
                     iface,
                     standard_id(TRACKER_TX_ID),
@@ -427,7 +429,9 @@ fn spinner(what: &str) -> indicatif::ProgressBar {
 
 /// Runs `pvtrack replay`.
 pub fn run_replay(args: &ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let port = args.port.unwrap_or(args.sensor.lidar.model().default_port());
+    let port = args
+        .port
+        .unwrap_or(args.sensor.lidar.model().default_port());
     let source = LidarSource::from_pcap(
         &args.pcap,
         Some(port),
@@ -443,7 +447,9 @@ pub fn run_replay(args: &ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
 
 /// Runs `pvtrack live`.
 pub fn run_live(args: &LiveArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let port = args.lidar_port.unwrap_or(args.sensor.lidar.model().default_port());
+    let port = args
+        .lidar_port
+        .unwrap_or(args.sensor.lidar.model().default_port());
     let idle = args.idle_timeout_s.map(Duration::from_secs_f64);
     let source = LidarSource::from_udp(
         SocketAddr::new(args.bind, port),

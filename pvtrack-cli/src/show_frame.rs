@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use image::Rgb;
 use pvtrack_geometry::Box3;
 
-use pvtrack_std::kitti::{write_image, Category, KittiError, ObjectDir, Rectification};
 use crate::picture::{depth_colour, draw_projected_box, draw_projected_points, draw_rect, Bev};
+use pvtrack_std::kitti::{write_image, Category, KittiError, ObjectDir, Rectification};
 
 /// The frame `show-frame` shows.
 pub const SHOWN_FRAME: u32 = 0;

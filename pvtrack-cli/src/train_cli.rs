@@ -15,9 +15,11 @@ use pvtrack_train::train::{
 };
 use rayon::prelude::*;
 
-use pvtrack_std::kitti::read_odometry;
 use crate::eval::FRAME_PERIOD_US;
-use pvtrack_std::kitti::{read_tracklets, Category, KittiDir, Rectification, SceneList, TrackingDir};
+use pvtrack_std::kitti::read_odometry;
+use pvtrack_std::kitti::{
+    read_tracklets, Category, KittiDir, Rectification, SceneList, TrackingDir,
+};
 
 /// Arguments of `pvtrack train`.
 #[derive(Args, Debug, Clone)]

@@ -3,8 +3,8 @@
 use std::f32::consts::FRAC_PI_2;
 
 use pvtrack_geometry::{wrap_angle, Box3, Projection, Vec3};
-use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{Category, KittiDir, Label, ObjectDir, Rectification, TrackingDir};
+use pvtrack_testkit::data::require;
 
 fn object_dir() -> Option<ObjectDir> {
     require("kitti/object/training").map(ObjectDir::new)

@@ -4,12 +4,12 @@ use std::path::Path;
 
 use image::{Rgb, RgbImage};
 use pvtrack_geometry::{Box3, Point};
-use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{
     format_calib, format_label_02, format_label_2, parse_calib, parse_label_02, parse_label_2,
     read_label_02, read_label_2, write_calib, write_image, write_label_02, write_velodyne,
     Category, KittiDir, Label, ObjectDir, Rectification, TrackLabel, TrackingDir,
 };
+use pvtrack_testkit::data::require;
 
 #[test]
 fn a_written_tracking_folder_reads_back_equal() {

@@ -2,11 +2,11 @@
 
 use std::path::Path;
 
-use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{
     count_by_category, kitti_info, parse_label_02, read_tracklets, scene_tracklets, Category,
     KittiDir, TrackingDir, TrackletCount,
 };
+use pvtrack_testkit::data::require;
 
 fn tracking_dir() -> Option<TrackingDir> {
     require("kitti/tracking/training").map(TrackingDir::new)

@@ -3,13 +3,13 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use pvtrack_testkit::data::require;
 use pvtrack_std::lidar::capture::{PacketSource, PcapSource};
 use pvtrack_std::lidar::scan::{ReturnSelection, Scan, ScanAssembler, ScanConfig};
 use pvtrack_std::lidar::source::LidarSource;
 use pvtrack_std::lidar::vlp16::{Interpolation, Vlp16Calibration};
 use pvtrack_std::lidar::{Decoder, LidarModel, ReturnType, SkipStats};
 use pvtrack_std::pcd::Pcd;
+use pvtrack_testkit::data::require;
 
 /// Every packet of a capture through one assembler: (index of the packet
 /// that completed it, scan), the final partial scan with index `usize::MAX`.

@@ -2,11 +2,11 @@
 //! no corrupted frame is ever accepted, and every frame that arrived intact
 //! (garbage before it or not) is.
 
-use pvtrack_std::link::noise::{noisy_stream, Noise, SplitMix64};
 use pvtrack_link::{
     Command, FaultCode, FaultReport, FrameDecoder, Heartbeat, Message, Node, Odometry, Parameter,
     TargetState, TrackState, WireBox,
 };
+use pvtrack_std::link::noise::{noisy_stream, Noise, SplitMix64};
 
 const FRAMES: usize = 100_000;
 

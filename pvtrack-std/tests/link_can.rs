@@ -7,10 +7,10 @@ use std::convert::Infallible;
 use std::time::Duration;
 
 use embedded_can::{blocking::Can, Frame, Id, StandardId};
+use pvtrack_link::{CanLink, LinkError};
 use pvtrack_std::link::noise::SplitMix64;
 use pvtrack_std::link::self_test::{self_test, test_target};
 use pvtrack_std::link::LinkSpec;
-use pvtrack_link::{CanLink, LinkError};
 
 /// A CAN (or CAN FD) frame held in memory.
 #[derive(Clone, Debug)]
@@ -217,9 +217,7 @@ fn fd_segments_on_a_classic_only_driver_are_refused() {
     let mut l = CanLink::new_fd(ClassicOnly, || 0u32, id(1), id(1), 50);
     assert!(matches!(
         l.send(&test_target(0)),
-        Err(LinkError::Frame(
-            pvtrack_link::FrameError::BufferTooSmall
-        ))
+        Err(LinkError::Frame(pvtrack_link::FrameError::BufferTooSmall))
     ));
     let mut l = CanLink::new_classic(ClassicOnly, || 0u32, id(1), id(1), 50);
     assert!(l.send(&test_target(0)).is_ok());

@@ -4,10 +4,10 @@
 use std::thread;
 use std::time::Duration;
 
-use pvtrack_std::link::serial::{link_over, pty_pair};
-use pvtrack_std::link::self_test::{self_test, test_target};
-use pvtrack_std::link::LinkSpec;
 use pvtrack_link::{Heartbeat, Message, Node};
+use pvtrack_std::link::self_test::{self_test, test_target};
+use pvtrack_std::link::serial::{link_over, pty_pair};
+use pvtrack_std::link::LinkSpec;
 
 #[test]
 fn messages_cross_a_pty_pair_both_ways() {

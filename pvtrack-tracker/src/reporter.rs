@@ -64,7 +64,12 @@ impl From<WireOdometry> for Odometry {
 
 /// The message for one tracker answer: scan number `seq` taken at
 /// `time_us`, with the target's estimated `velocity`.
-pub fn target_state(seq: u32, time_us: u64, output: &TrackOutput, velocity: [f32; 3]) -> TargetState {
+pub fn target_state(
+    seq: u32,
+    time_us: u64,
+    output: &TrackOutput,
+    velocity: [f32; 3],
+) -> TargetState {
     TargetState {
         seq,
         time_us,

@@ -110,8 +110,8 @@ pub fn synthetic_scene() -> Scene {
 /// KITTI object 000000 and its pedestrian (label → LiDAR the Open3DSOT way), tracked from a box
 /// 0.3 m off so the search region is not centred on the person.
 pub fn kitti_scene() -> Option<Scene> {
-    use pvtrack_testkit::data::require;
     use pvtrack_std::kitti;
+    use pvtrack_testkit::data::require;
     let base = "kitti/object/training";
     let points = kitti::read_velodyne(&require(&format!("{base}/velodyne/000000.bin"))?).unwrap();
     let calib = kitti::read_calib(&require(&format!("{base}/calib/000000.txt"))?).unwrap();

@@ -3,9 +3,9 @@
 
 use std::path::Path;
 
-use pvtrack_sim::RobotLidar;
 use pvtrack_cli::eval::{evaluate, EvalArgs, TrackerKind, TrackletRun};
 use pvtrack_cli::sim_cli::{sim_robot, SimRobotArgs};
+use pvtrack_sim::RobotLidar;
 
 /// Every box of every run, as numbers.
 fn boxes(runs: &[TrackletRun]) -> Vec<[f32; 4]> {

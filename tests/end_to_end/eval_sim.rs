@@ -4,11 +4,11 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use pvtrack_geometry::{center_distance, iou_3d};
-use pvtrack_testkit::data::require;
 use pvtrack_cli::eval::{evaluate, run_eval, AblationSwitch, EvalArgs, TrackerKind};
-use pvtrack_std::kitti::{read_label_02, Rectification, TrackingDir};
 use pvtrack_cli::sim_cli::{sim_kitti, FrameRange, SimKittiArgs};
+use pvtrack_geometry::{center_distance, iou_3d};
+use pvtrack_std::kitti::{read_label_02, Rectification, TrackingDir};
+use pvtrack_testkit::data::require;
 use pvtrack_tracker::metrics::Ope;
 
 /// Frames 0–9 of scene 17, simulated once for every test in this file.

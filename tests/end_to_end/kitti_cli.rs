@@ -4,8 +4,8 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use pvtrack_testkit::data::require;
 use pvtrack_cli::show_frame::FRAME_BEV;
+use pvtrack_testkit::data::require;
 
 fn pvtrack(args: &[&str]) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))

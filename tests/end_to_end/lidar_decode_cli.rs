@@ -2,8 +2,8 @@
 
 use std::process::Command;
 
-use pvtrack_testkit::data::require;
 use pvtrack_std::pcd::Pcd;
+use pvtrack_testkit::data::require;
 
 #[test]
 fn decode_writes_numbered_pcd_scans_of_the_real_vlp16_capture() {

@@ -5,8 +5,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use pvtrack_std::model::ModelFile;
 use pvtrack_cli::quantize::quantize;
+use pvtrack_std::model::ModelFile;
 
 const SHIPPED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw");
 

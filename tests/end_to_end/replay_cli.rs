@@ -6,9 +6,9 @@ use std::net::UdpSocket;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use pvtrack_testkit::data::require;
 use pvtrack_std::lidar::capture::{PacketSource, PcapSource};
 use pvtrack_std::lidar::SkipStats;
+use pvtrack_testkit::data::require;
 
 const INIT: &str = "4,0,-0.5,0.5,0.6,1.7,0";
 

@@ -5,8 +5,8 @@
 use pvtrack_geometry::{Box3, Point, Vec3};
 use pvtrack_sim::lidar::{scan, LidarModel, Mount};
 use pvtrack_sim::{actors, Appearance, FrameScene, Gait, Ground, Material, Owner, Pose2};
-use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{read_velodyne, ObjectDir, Rectification};
+use pvtrack_testkit::data::require;
 
 /// Real points inside the pedestrian's box in scan 000000 (the reference).
 const REAL_COUNT: usize = 357;

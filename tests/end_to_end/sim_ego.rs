@@ -5,11 +5,11 @@
 
 use std::collections::HashSet;
 
+use pvtrack_cli::sim_cli::scene_input;
 use pvtrack_sim::ego::{MAX_ACCEL, MAX_DECEL, MAX_SPEED, MAX_TURN, MAX_TURN_CHANGE};
 use pvtrack_sim::{KittiResim, Pose2};
-use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{read_calib, read_label_02, Category, TrackingDir};
-use pvtrack_cli::sim_cli::scene_input;
+use pvtrack_testkit::data::require;
 
 fn scene(root: &std::path::Path, scene: u32) -> KittiResim {
     let dir = TrackingDir::new(root);

@@ -3,12 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
+use pvtrack_cli::sim_cli::{scene_input, sim_kitti, FrameRange, SimCliError, SimKittiArgs};
 use pvtrack_geometry::Projection;
 use pvtrack_sim::camera::owner_mask;
 use pvtrack_sim::{KittiResim, ObjectClass, Owner};
-use pvtrack_testkit::data::require;
 use pvtrack_std::kitti::{read_calib, read_label_02, TrackingDir};
-use pvtrack_cli::sim_cli::{scene_input, sim_kitti, FrameRange, SimCliError, SimKittiArgs};
+use pvtrack_testkit::data::require;
 
 fn tracking() -> Option<PathBuf> {
     require("kitti/tracking/training")

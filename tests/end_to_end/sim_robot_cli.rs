@@ -3,10 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
+use pvtrack_cli::sim_cli::{sim_robot, SimRobotArgs};
 use pvtrack_sim::RobotLidar;
 use pvtrack_std::camera::ImageFolder;
 use pvtrack_std::kitti::TrackingDir;
-use pvtrack_cli::sim_cli::{sim_robot, SimRobotArgs};
 use pvtrack_std::sync::pair_nearest;
 
 fn args(scenario: &str, out: &Path) -> SimRobotArgs {

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use pvtrack_geometry::Point;
+use pvtrack_link::{encode_wire, WIRE_CAPACITY};
 use pvtrack_nn::Weights;
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
-use pvtrack_link::{encode_wire, WIRE_CAPACITY};
 use pvtrack_tracker::network::{ModelConfig, Network};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::recording::camera::CameraFrames;

@@ -9,8 +9,8 @@ use pvtrack_geometry::{Box3, Calib};
 use pvtrack_tracker::{TrackOutput, TrackState};
 
 use super::TrackletRun;
-use pvtrack_std::kitti::{write_image, KittiError, TrackingDir};
 use crate::picture::{depth_colour, draw_projected_box, draw_projected_points, Bev};
+use pvtrack_std::kitti::{write_image, KittiError, TrackingDir};
 
 const TRUTH: Rgb<u8> = Rgb([0, 230, 64]);
 const INSIDE: Rgb<u8> = Rgb([255, 255, 255]);

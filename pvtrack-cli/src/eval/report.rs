@@ -12,7 +12,9 @@ use serde::Serialize;
 
 use super::bias::{CentreBias, ON_TARGET};
 use super::{score, EvalArgs, RunScore, TrackletRun};
-use pvtrack_std::kitti::{write_label_02, KittiError, Label, Rectification, TrackLabel, TrackingDir};
+use pvtrack_std::kitti::{
+    write_label_02, KittiError, Label, Rectification, TrackLabel, TrackingDir,
+};
 
 /// One tracklet's scores.
 #[derive(Clone, Debug, Serialize)]

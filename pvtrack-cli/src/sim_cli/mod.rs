@@ -16,11 +16,11 @@ use pvtrack_geometry::{Box3, Calib};
 use pvtrack_sim::{KittiResim, LabelledObject, ObjectClass, Owner, Scan, SceneInput, SimError};
 use rayon::prelude::*;
 
+use crate::picture::{depth_colour, draw_dot, draw_projected_box, Bev};
 use pvtrack_std::kitti::{
     read_calib, read_label_02, write_calib, write_image, write_velodyne, Category, KittiError,
     Rectification, SceneList, TrackLabel, TrackingDir,
 };
-use crate::picture::{depth_colour, draw_dot, draw_projected_box, Bev};
 
 mod robot;
 
