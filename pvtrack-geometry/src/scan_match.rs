@@ -169,7 +169,8 @@ pub fn match_shift(earlier: &Occupancy, later: &Occupancy, max_ambiguity: f32) -
         }
     }
     let ambiguity = rival as f32 / peak as f32;
-    if !(ambiguity < max_ambiguity) {
+    // A NaN bound refuses every match, as "not below it".
+    if ambiguity.partial_cmp(&max_ambiguity) != Some(core::cmp::Ordering::Less) {
         return None;
     }
     // Below a cell: the vertex of the parabola through the peak and its two neighbours.
