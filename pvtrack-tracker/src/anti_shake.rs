@@ -10,17 +10,14 @@
 //! growing and goes back to the last sighting, and the search goes on there,
 //! so a person who reappears is found again).
 //!
-//! Three departures from the letter of Table I, each measured with the shipped model on the
-//! crowd-crossing validation scene (Success / Lost frames, `pvtrack eval`), 33.8 / 29 before:
+//! Three departures from the letter of Table I (why, and what each was measured to do:
+//! `docs/loop-rules.md`, "Anti-shake compensation"):
 //! - the responses of missed scans enter the mean too. A shake is a sudden drop and is
 //!   compensated; a response that stays low (a person half hidden in a crowd) pulls the mean
 //!   down and is accepted again after a few scans, instead of freezing the box until the
-//!   target is Lost: 36.2 / 0;
-//! - a missing person is carried at their recent pace, damped ([`AntiShake::step`]): 39.6 / 0
-//!   undamped;
-//! - the region grows to at most 6 m ([`AntiShakeConfig::max_extent`]), not 12: 46.4 / 0 with
-//!   all three (48.9 with no compensation at all; on KITTI-resim scene 17 compensation is worth
-//!   +7.7).
+//!   target is Lost;
+//! - a missing person is carried at their recent pace, damped ([`AntiShake::step`]);
+//! - the region grows to at most 6 m ([`AntiShakeConfig::max_extent`]), not 12.
 
 use heapless::HistoryBuf;
 use pvtrack_geometry::{Box3, Isometry, Vec3};
@@ -45,7 +42,7 @@ pub struct AntiShakeConfig {
     pub max_missing: u32,
     /// Largest region edge, metres: bounds the work and the false matches. The network is
     /// trained on regions of about 5 m; a 12 m region is four times sparser than anything it
-    /// has seen (crowd-crossing validation Success: 39.6 at 12 m, 45.3 at 6 m).
+    /// has seen.
     pub max_extent: f32,
 }
 

@@ -22,7 +22,7 @@ fn png_size(path: &Path) -> (u32, u32) {
     image::image_dimensions(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-/// The figure after `key` on the demo's last line, e.g. `Success 61.2`.
+/// The figure after `key` on the demo's last line (the number after `Success `, say).
 fn figure(line: &str, key: &str) -> f32 {
     let rest = &line[line.find(key).unwrap_or_else(|| panic!("{key} in {line}")) + key.len()..];
     let number = rest.split_whitespace().next().unwrap();

@@ -127,8 +127,8 @@ pub fn write_container_as(
 }
 
 /// Name prefixes of the linear layers a quantized model keeps f32 (`pvtrack quantize`'s
-/// default): the HPN, 5 % of the weights. Quantized too, it costs 4 Success points on the
-/// robot validation scenes; every other layer together, under 1 (README, "int8").
+/// default): the HPN, 5 % of the weights, the layers whose quantization costs the most
+/// (measured: `docs/results-log.md`, section 20).
 pub const KEEP_F32: &[&str] = &["hpn."];
 
 /// The largest tensor of the model, in floats: what [`quantize_container`]'s scratch must hold.

@@ -63,72 +63,42 @@ pub struct PvTrackerConfig {
     pub ablation: Ablation,
     /// How much of the network's heading change a found target takes (0: keep the first
     /// box's heading, 1: all of it). Each frame's change adds to the last, so its noise
-    /// accumulates: with the shipped model on KITTI-resim scene 17, gain 1 scores Success
-    /// 25.3 and gain 0 scores 43.3, hence the default 0.
+    /// accumulates (why the default is 0: `docs/loop-rules.md`, "Fixed size and heading").
     pub yaw_gain: f32,
     /// How far a found target's heading turns toward its walking direction each scan (0:
     /// never), once it walks faster than [`MIN_WALKING_SPEED`] (the velocity over the
     /// anti-shake history).
     pub walk_gain: f32,
     /// The winner's centre is the score-weighted mean of the candidates within this distance
-    /// of it (metres; 0: the winner alone), see [`blend_nearby`]. Measured with the shipped
-    /// model: 0.4 m lifted KITTI-resim scene 17 from 52.5 to 56.7 Success and the 21 robot
-    /// validation scenes (seeds 1–3 of each scenario) from 67.4 to 68.5 on average (single
-    /// runs, before the fields below); with them, mean of six runs: 0 m 58.0 / 68.6, 0.4 m
-    /// 60.5 / 70.8. With the occlusion hold (range offset 0.027 m): 0 → 70.2 / 70.4, 0.2 →
-    /// 74.0 / 72.6, 0.25 → 64.9 / 72.4, 0.3 → 74.1 / 72.5, 0.35 → 74.2 / 72.0, 0.4 → 64.1 /
-    /// 72.1: KITTI-resim's track 7 comes out of its occlusion beside a neighbour either on the
-    /// person or on the neighbour (ten points), and a wide blend pulls the centre toward the
-    /// neighbour's proposals.
+    /// of it (metres; 0: the winner alone), see [`blend_nearby`]. A wide blend pulls the centre
+    /// toward a close neighbour's proposals; why and the measurements behind the default:
+    /// `docs/loop-rules.md`, "Proposal blending".
     pub blend_radius: f32,
     /// A proposal within this distance (metres) of where the recent pace puts the person passes
     /// the size priors by height alone ([`person_tall`], not [`person_sized`]): someone walking
     /// beside the person puts both in the priors' window, too wide for one, and every proposal
-    /// on the target failed while those on the neighbour passed. Measured with the shipped
-    /// model, mean of six runs (as is and `--perturb 1e-5` seeds 1–5), KITTI-resim scene 17 /
-    /// the 21 robot validation scenes, around the last position (before `centre_gain` and
-    /// `min_image_contrast`): 0 m 54.4 / 68.0, 0.15 m 58.0 / 68.5, 0.2 m 59.1 / 68.8, 0.25 m
-    /// 59.3 / 68.9, 0.3 m 58.6 / 69.0, 0.4 m 58.5 / 69.1. Around the paced place instead (a
-    /// walker leaves the last position by a step a scan): 75.2 (74.4–75.7) / 73.6 → 75.2
-    /// (74.9–75.6) / 74.1, held-out seeds 4–6 72.9 → 73.4; 0.2 m 75.2 / 74.0, 0.3 m 75.3 / 74.1.
-    /// A wall this near passes too.
+    /// on the target failed while those on the neighbour passed. The circle is centred where
+    /// the pace puts the person, not on the last position (a walker leaves it by a step a
+    /// scan). A wall this near passes too. Why: `docs/loop-rules.md`, "Footprint exemption".
     pub footprint_exempt_radius: f32,
     /// How much of the gap between where the recent pace puts a found person and the network's
     /// centre the answer takes (1: the network's centre as it is). The network's centre
-    /// scatters by a few centimetres from scan to scan; a person does not. Measured as for
-    /// `footprint_exempt_radius` (with 0.25 m): 1 → 59.3 / 68.9, 0.8 → 60.5 / 69.3, 0.7 → 59.6
-    /// / 69.8, 0.6 → 58.1 / 70.0, 0.5 → 57.0 / 70.0.
+    /// scatters by a few centimetres from scan to scan; a person does not. Why:
+    /// `docs/loop-rules.md`, "Centre smoothing".
     pub centre_gain: f32,
     /// A camera crop whose luminance deviates by less than this (grey levels, 0–255; see
     /// [`image_contrast`](crate::network::view::image_contrast)) shows nothing and is not fed to
     /// the network: the template or search branch runs as without a camera (a dark night; the
-    /// network trained on 20 % of samples without one). Measured as for `footprint_exempt_radius`
-    /// (robot mean; crowd / night): 0 → 69.3 (53.8 / 71.0), 16 → 70.8 (58.9 / 76.2), 20 → 70.8
-    /// (58.4 / 76.2); KITTI-resim 17 unchanged. Night's Success changes between 10 and 14,
-    /// crowd-crossing's from 6 on, the other scenes' not below 25.
+    /// network trained on 20 % of samples without one). 0: every crop is fed. Why:
+    /// `docs/loop-rules.md`, "Contrast gate".
     pub min_image_contrast: f32,
     /// Metres the found centre moves away from the sensor, along the horizontal line from the LiDAR
     /// to it (0 or NaN: not moved). A LiDAR sees the near side of a person only, and the shipped
-    /// model's centre sits short of the true one along that line: 3.4 cm over the 14 robot training
-    /// folders. `pvtrack calibrate` fits the offset that takes that lean to zero there: 0.027 m
-    /// with the loop's other defaults (`models/calibrate.log`; 0.028 m before the previous box
-    /// was levelled by the attitude it was seen at, 0.029 m before the view box
-    /// kept its margin until the region grows, 0.028 m before the footprint exemption followed
-    /// the pace, 0.029 m before the pace spanned time and the priors the
-    /// LiDAR's sight, 0.030 m before the partial-occlusion lean on the
-    /// pace, 0.027 m with the blend radius 0.4 m). The KITTI-resim training scenes are
-    /// left out of the fit: their car drives and no odometry says so, and the lag adds up to 11 cm
-    /// of lean the other way (with them: 0.013 m). Measured as for `footprint_exempt_radius`, with
-    /// the blend radius 0.4 m and no occlusion hold: 0 → 60.5 / 70.8, 0.013 → 61.9 / 71.7, 0.02 →
-    /// 62.4 / 71.9, 0.027 → 63.3 / 72.0, 0.03 → 63.6 / 71.9, 0.04 → 64.0 / 71.6, 0.05 → 63.3 /
-    /// 70.6; with the occlusion hold and blend radius 0.3 m: 0.027 → 74.1 / 72.5, 0.030 → 72.4 /
-    /// 72.3 (one of the six draws loses KITTI-resim's track 7 at its occlusion); with the partial
-    /// occlusion lean: 0.029 → 75.2 / 72.7, 0.030 → 75.3 / 72.6; with the pace over time and
-    /// the sight: 0.028 → 75.2 / 73.6, 0.029 → 75.4 / 73.6; with the defaults: 0.028 → 75.2 /
-    /// 74.1, 0.029 → 75.6 / 74.0; with the view box's margin kept until the region grows:
-    /// 0.028 → 75.4 / 74.2, 0.029 → 75.5 / 74.1; with the previous box levelled by its own
-    /// attitude: 0.027 → 75.5 / 73.8, 0.028 → 75.4 / 73.5 (the fit on the training folders
-    /// decides, not these).
+    /// model's centre sits short of the true one along that line. The default is what
+    /// `pvtrack calibrate` fits on the robot training folders with the loop's other defaults
+    /// (`models/calibrate.log`): the offset that takes that lean to zero there; refit it after
+    /// any change to the model or the loop. Why, and the fits before:
+    /// `docs/loop-rules.md`, "Range offset".
     pub range_offset: f32,
     /// While the person is hidden where their pace puts them (fewer returns there than
     /// usual, [`occlusion::thinned`], and returns in front of it along the same lines of
@@ -137,14 +107,9 @@ pub struct PvTrackerConfig {
     /// and the template kept, for at most [`occlusion::MAX_HELD_SCANS`] scans. A winner within
     /// it counts for less against the pace, by the share of the returns that is missing (the
     /// `centre_gain` times the share left). 0 or NaN: neither. Part of the anti-shake
-    /// compensation, so `no-anti-shake` switches it off too.
-    /// Measured as for `footprint_exempt_radius` (blend radius 0.4 m, range offset 0.027 m):
-    /// off 63.3 / 72.0, 0.1 → 64.1 / 72.0, 0.15 → 64.0 / 72.0, 0.3 → 64.1 / 72.1
-    /// (crowd-crossing 60.6 → 61.2, the other robot scenes unchanged); with the blend radius
-    /// 0.3 m: off 63.4 / 72.5, 0.3 → 74.1 / 72.5. With the lean on the pace and the rule that
-    /// one miss leaves the pace trusted ([`occlusion::MIN_FOUND_IN_ROW`]; range offset 0.030 m):
-    /// 75.3 / 72.6; without the lean 73.2 / 72.5; without the rule 75.3 / 72.3 (crowd-crossing
-    /// 63.0 → 61.2).
+    /// compensation, so `no-anti-shake` switches it off too. The pace is trusted only after
+    /// [`occlusion::MIN_FOUND_IN_ROW`] found scans in a row. Why: `docs/loop-rules.md`,
+    /// "Occlusion hold, and the lean on the pace".
     pub occlusion_radius: f32,
 }
 

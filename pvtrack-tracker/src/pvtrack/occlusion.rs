@@ -93,9 +93,8 @@ pub fn occluders(scan: &[Point], b: &Box3) -> usize {
 
 /// Whether `support` returns (crop units) are a hole in a person who has had `usual` lately:
 /// fewer than two thirds of them, after at least [`MIN_SUPPORT`]. A third missing already
-/// turns the network's answers toward whatever hides the rest (KITTI-resim 17 / robot mean,
-/// means of six, range offset 0.030 m: fewer than a third → 68.0 / 72.6, a half → 74.7 /
-/// 72.5, two thirds → 75.3 / 72.6, four fifths → 75.0 / 72.5).
+/// turns the network's answers toward whatever hides the rest (the fractions tried:
+/// `docs/results-log.md`, section 9).
 pub fn thinned(support: usize, usual: f32) -> bool {
     usual >= MIN_SUPPORT && (support as f32) * 3.0 < 2.0 * usual
 }
