@@ -10,11 +10,10 @@ use std::time::Instant;
 use pvtrack_geometry::{Box3, Calib, Point};
 use pvtrack_sim::robot::TARGET_ID;
 use pvtrack_sim::{RobotLidar, RobotSim, Scenario};
-use pvtrack_tracker::network::{container_len, random_init, write_container};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::{Frame, ImageView, Odometry, SingleTracker};
 
-use pvtrack_std::model::{ModelFile, SHIPPED_MODEL};
+use pvtrack_std::model::{seeded_container, ModelFile, SHIPPED_MODEL};
 
 /// The scene's scenario.
 pub const SCENARIO: &str = "open-field";
@@ -127,11 +126,10 @@ pub fn bench_model(
     match path {
         Some(p) => Ok((ModelFile::read(&p)?, p.display().to_string())),
         None => {
-            let mut bytes = vec![0u8; container_len()];
-            let n = write_container(&mut bytes, random_init(RANDOM_SEED))?;
+            let bytes = seeded_container(RANDOM_SEED)?;
             let name = format!("random-init weights (seed {RANDOM_SEED}, no model at {SHIPPED_MODEL}: NOT a trained model, same cost)");
             Ok((
-                ModelFile::from_bytes(Path::new("random-init"), &bytes[..n]),
+                ModelFile::from_bytes(Path::new("random-init"), &bytes),
                 name,
             ))
         }

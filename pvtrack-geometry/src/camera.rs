@@ -53,6 +53,17 @@ pub struct Rect {
 const MIN_DEPTH: f32 = 1e-3;
 
 impl Calib {
+    /// The calibration from its three matrices row-major, in the order and units a KITTI
+    /// calibration file writes them: `P2` (pixels), `R0_rect`, `Tr_velo_to_cam` (rotation,
+    /// then translation in metres).
+    pub fn from_rows(p2: &[f32; 12], r0_rect: &[f32; 9], tr_velo_to_cam: &[f32; 12]) -> Self {
+        Self {
+            p2: Matrix3x4::from_row_slice(p2),
+            r0_rect: Matrix3::from_row_slice(r0_rect),
+            tr_velo_to_cam: Matrix3x4::from_row_slice(tr_velo_to_cam),
+        }
+    }
+
     /// LiDAR → camera as a rigid transform (the rotation part of `Tr_velo_to_cam`
     /// orthonormalised; KITTI's is orthonormal to about 1e-6).
     pub fn velo_to_cam(&self) -> Isometry {

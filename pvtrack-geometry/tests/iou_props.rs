@@ -2,9 +2,10 @@
 
 mod common;
 
-use common::{any_box, any_planar_motion, nearby_boxes, SplitMix};
+use common::{any_box, any_planar_motion, nearby_boxes};
 use proptest::prelude::*;
 use pvtrack_geometry::{center_distance, iou_3d, iou_bev, Box3};
+use pvtrack_testkit::rng::SplitMix64;
 
 /// Monte-Carlo samples per estimate: the IoU estimate's standard deviation
 /// is at most 2 · 0.5 / √N ≈ 0.0016, so the 0.01 tolerance is ≥ 6σ.
@@ -25,7 +26,7 @@ fn inside(b: &Box3, x: f64, y: f64, z: f64, check_z: bool) -> bool {
 
 /// IoU estimated by sampling `a` uniformly and counting hits in `b`.
 fn monte_carlo_iou(a: &Box3, b: &Box3, seed: u64, three_d: bool) -> f64 {
-    let mut rng = SplitMix(seed);
+    let mut rng = SplitMix64::new(seed);
     let (s, c) = (a.yaw as f64).sin_cos();
     let mut hits = 0usize;
     for _ in 0..SAMPLES {

@@ -5,11 +5,11 @@ mod common;
 use core::f32::consts::PI;
 
 use common::{any_box, any_planar_motion, any_point, cloud_with_junk};
-use nalgebra::{Matrix3, Matrix3x4};
 use proptest::prelude::*;
 use pvtrack_geometry::config::{SEARCH_OFFSET, SEARCH_SCALE};
 use pvtrack_geometry::crop::{crop_search_region, crop_to_box_frame, points_in_box};
 use pvtrack_geometry::{wrap_angle, Box3, Calib, Point, Projection, Vec3};
+use pvtrack_testkit::kitti::OBJECT_000000;
 
 fn near(a: &Point, b: &Point, tol: f32) -> bool {
     (a.x - b.x).abs() < tol && (a.y - b.y).abs() < tol && (a.z - b.z).abs() < tol
@@ -21,47 +21,8 @@ fn same_angle(a: f32, b: f32) -> bool {
 
 /// The calibration of KITTI object frame 000000 (P2, R0_rect, Tr_velo_to_cam).
 fn kitti_calib() -> Calib {
-    Calib {
-        p2: Matrix3x4::new(
-            707.0493,
-            0.0,
-            604.0814,
-            45.75831, //
-            0.0,
-            707.0493,
-            180.5066,
-            -0.3454157, //
-            0.0,
-            0.0,
-            1.0,
-            0.004981016,
-        ),
-        r0_rect: Matrix3::new(
-            0.9999128,
-            0.01009263,
-            -0.008511932, //
-            -0.01012729,
-            0.9999406,
-            -0.004037671, //
-            0.008470675,
-            0.004123522,
-            0.9999556,
-        ),
-        tr_velo_to_cam: Matrix3x4::new(
-            0.006927964,
-            -0.9999722,
-            -0.002757829,
-            -0.02457729, //
-            -0.001162982,
-            0.002749836,
-            -0.9999955,
-            -0.06127237, //
-            0.9999753,
-            0.006931141,
-            -0.001143899,
-            -0.3321029,
-        ),
-    }
+    let c = OBJECT_000000;
+    Calib::from_rows(&c.p2, &c.r0_rect, &c.tr_velo_to_cam)
 }
 
 /// A box in front of the car, where the camera sees it.

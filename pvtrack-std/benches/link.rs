@@ -9,8 +9,9 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use pvtrack_link::{encode_wire, FrameDecoder, Message, WIRE_CAPACITY};
-use pvtrack_std::link::noise::{noisy_stream, Noise, SplitMix64};
 use pvtrack_std::link::self_test::test_target;
+use pvtrack_testkit::link_noise::{noisy_stream, Noise};
+use pvtrack_testkit::rng::SplitMix64;
 
 const NOISY_FRAMES: usize = 1_000_000;
 

@@ -5,12 +5,22 @@ use std::path::{Path, PathBuf};
 
 use pvtrack_nn::weights::Weights;
 use pvtrack_tracker::network::{
-    container_len, largest_tensor, rewrite_container, ModelConfig, Network, NetworkError,
+    container_len, largest_tensor, random_init, rewrite_container, write_container, ModelConfig,
+    Network, NetworkError,
 };
 
 /// The model the repository ships (`models/pvtrack.pvw` of the source tree this binary was
 /// built from): the default of every command that reads a model.
 pub const SHIPPED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw");
+
+/// The bytes of a model file holding `random_init(seed)` weights: the same seed, the same
+/// bytes. It runs at a trained model's cost but is NOT one (for benchmarks and tests).
+pub fn seeded_container(seed: u64) -> Result<Vec<u8>, NetworkError> {
+    let mut bytes = vec![0u8; container_len()];
+    let len = write_container(&mut bytes, random_init(seed))?;
+    bytes.truncate(len);
+    Ok(bytes)
+}
 
 /// A model file's bytes, 4-byte aligned in memory.
 pub struct ModelFile {

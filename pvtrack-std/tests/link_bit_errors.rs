@@ -6,7 +6,8 @@ use pvtrack_link::{
     Command, FaultCode, FaultReport, FrameDecoder, Heartbeat, Message, Node, Odometry, Parameter,
     TargetState, TrackState, WireBox,
 };
-use pvtrack_std::link::noise::{noisy_stream, Noise, SplitMix64};
+use pvtrack_testkit::link_noise::{noisy_stream, Noise};
+use pvtrack_testkit::rng::SplitMix64;
 
 const FRAMES: usize = 100_000;
 

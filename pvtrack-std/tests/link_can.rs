@@ -8,9 +8,9 @@ use std::time::Duration;
 
 use embedded_can::{blocking::Can, Frame, Id, StandardId};
 use pvtrack_link::{CanLink, LinkError};
-use pvtrack_std::link::noise::SplitMix64;
 use pvtrack_std::link::self_test::{self_test, test_target};
 use pvtrack_std::link::LinkSpec;
+use pvtrack_testkit::rng::SplitMix64;
 
 /// A CAN (or CAN FD) frame held in memory.
 #[derive(Clone, Debug)]

@@ -1,8 +1,8 @@
 //! LiDAR–camera pairing on synthetic timestamps: a 10 Hz LiDAR and a 30 Hz
 //! camera on one clock, with jitter, dropped frames and an offset.
 
-use pvtrack_std::link::noise::SplitMix64;
 use pvtrack_std::sync::{pair_nearest, Pairing, SyncError, Synchronizer, DEFAULT_TOLERANCE_S};
+use pvtrack_testkit::rng::SplitMix64;
 
 fn jitter(rng: &mut SplitMix64, amplitude_s: f64) -> f64 {
     (rng.next_f64() * 2.0 - 1.0) * amplitude_s

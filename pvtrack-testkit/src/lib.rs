@@ -1,10 +1,20 @@
 //! Fixtures and helpers shared by PVTrack's tests, so that each lives once:
 //!
-//! - [`data`]: where the real data lives, and a test's way to skip (or, on
-//!   CI, fail) when it is missing.
+//! - [`data`]: where the real data lives, and a test's way to skip (or, on CI, fail) when it
+//!   is missing;
+//! - [`kitti`]: a real KITTI calibration, as numbers;
+//! - [`rng`]: a seeded generator ([`SplitMix64`](rng::SplitMix64));
+//! - [`link_noise`]: a noisy channel for robot-link frames;
+//! - [`cli`]: running a program under test and checking how it ended.
 //!
-//! Not published; every crate of the workspace may take it as a
-//! dev-dependency (it depends on none of them).
-#![deny(missing_docs)]
+//! Seeded weights are `pvtrack_tracker::network::random_init` written by
+//! `pvtrack_std::model::seeded_model` (the app makes them too, when no model file is given).
+//!
+//! Not published. It depends on `pvtrack-link` alone (for the noisy channel's frames), so every
+//! crate of the workspace but that one may take it as a dev-dependency without a cycle.
 
+pub mod cli;
 pub mod data;
+pub mod kitti;
+pub mod link_noise;
+pub mod rng;

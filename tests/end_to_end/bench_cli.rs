@@ -1,7 +1,10 @@
 //! End to end: `pvtrack bench` on a few frames prints the scene, the model, frames per second
 //! and the per-stage split (the shape of the report, not the times).
 
-use std::process::Command;
+use pvtrack_std::model::seeded_container;
+use pvtrack_testkit::cli::succeeded;
+
+use crate::pvtrack;
 
 fn number_after(line: &str, key: &str) -> f64 {
     let rest = &line[line
@@ -21,23 +24,14 @@ fn number_after(line: &str, key: &str) -> f64 {
 fn bench_prints_fps_and_the_stage_split() {
     let model = tempfile::NamedTempFile::new().unwrap();
     // A random-init container, so the test does not depend on a trained model existing.
-    let mut bytes = vec![0u8; pvtrack_tracker::network::container_len()];
-    let n = pvtrack_tracker::network::write_container(
-        &mut bytes,
-        pvtrack_tracker::network::random_init(3),
-    )
-    .unwrap();
-    std::fs::write(model.path(), &bytes[..n]).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
-        .args(["bench", "--frames", "3", "--model"])
-        .arg(model.path())
-        .output()
-        .expect("run pvtrack");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "pvtrack bench failed: {}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
+    std::fs::write(model.path(), seeded_container(3).unwrap()).unwrap();
+    let stdout = succeeded(
+        &pvtrack().output(
+            ["bench", "--frames", "3", "--model"]
+                .map(std::ffi::OsStr::new)
+                .into_iter()
+                .chain([model.path().as_os_str()]),
+        ),
     );
     let line = |prefix: &str| {
         stdout
@@ -63,11 +57,7 @@ fn bench_prints_fps_and_the_stage_split() {
 
 #[test]
 fn bench_names_a_missing_model() {
-    let out = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
-        .args(["bench", "--frames", "1", "--model", "no/such/model.pvw"])
-        .output()
-        .expect("run pvtrack");
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr =
+        pvtrack().stderr_of_failure(["bench", "--frames", "1", "--model", "no/such/model.pvw"]);
     assert!(stderr.contains("no/such/model.pvw"), "{stderr}");
 }

@@ -1,8 +1,7 @@
 //! `pvtrack calibrate`: the secant steps, a calibration that leaves less lean on the folder it
 //! measured, and refusals by name.
 
-use std::process::Command;
-
+use crate::pvtrack;
 use pvtrack_cli::calibrate::{next_offset, Round};
 use pvtrack_cli::eval::bias::CentreBias;
 
@@ -35,13 +34,6 @@ fn the_rounds_step_one_for_one_then_along_the_secant() {
     assert!((next - 0.03).abs() < 1e-6, "{next}");
 }
 
-fn pvtrack(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
-        .args(args)
-        .output()
-        .expect("run pvtrack")
-}
-
 /// The lean toward the sensor (cm) a round line reports.
 fn round_lean(line: &str) -> f32 {
     let words: Vec<&str> = line.split_whitespace().collect();
@@ -54,7 +46,7 @@ fn calibrating_on_a_folder_leaves_less_lean_on_it() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = tmp.path().join("robot");
     let scene = scene.to_str().unwrap();
-    let sim = pvtrack(&[
+    pvtrack().stdout_of([
         "sim",
         "robot",
         "--scenario",
@@ -66,12 +58,7 @@ fn calibrating_on_a_folder_leaves_less_lean_on_it() {
         "--out",
         scene,
     ]);
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
-    let run = pvtrack(&[
+    let stdout = pvtrack().stdout_of([
         "calibrate",
         "--data",
         scene,
@@ -80,12 +67,6 @@ fn calibrating_on_a_folder_leaves_less_lean_on_it() {
         "--rounds",
         "2",
     ]);
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let leans: Vec<f32> = stdout
         .lines()
         .filter(|l| l.starts_with("round "))
@@ -101,16 +82,14 @@ fn calibrating_on_a_folder_leaves_less_lean_on_it() {
 
 #[test]
 fn calibrate_refuses_a_missing_folder_and_zero_rounds() {
-    let missing = pvtrack(&[
+    let missing = pvtrack().stderr_of_failure([
         "calibrate",
         "--data",
         "/nonexistent/folder",
         "--model",
         SHIPPED,
     ]);
-    assert!(!missing.status.success());
-    assert!(String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/folder"));
-    let zero = pvtrack(&["calibrate", "--data", ".", "--rounds", "0"]);
-    assert!(!zero.status.success());
-    assert!(String::from_utf8_lossy(&zero.stderr).contains("--rounds"));
+    assert!(missing.contains("/nonexistent/folder"), "{missing}");
+    let zero = pvtrack().stderr_of_failure(["calibrate", "--data", ".", "--rounds", "0"]);
+    assert!(zero.contains("--rounds"), "{zero}");
 }

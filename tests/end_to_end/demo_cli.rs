@@ -3,20 +3,8 @@
 //! from a simulated folder that `pvtrack eval` then loads.
 
 use std::path::Path;
-use std::process::Command;
 
-fn pvtrack(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
-        .args(args)
-        .output()
-        .expect("run pvtrack");
-    assert!(
-        out.status.success(),
-        "pvtrack {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
+use crate::pvtrack;
 
 fn png_size(path: &Path) -> (u32, u32) {
     image::image_dimensions(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
@@ -33,7 +21,7 @@ fn figure(line: &str, key: &str) -> f32 {
 fn demo_tracks_a_simulated_robot_scene_with_the_shipped_model() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
-    let stdout = pvtrack(&["demo", "--frames", "20", "--out", out.to_str().unwrap()]);
+    let stdout = pvtrack().stdout_of(["demo", "--frames", "20", "--out", out.to_str().unwrap()]);
     let last = stdout.lines().last().unwrap();
     let (success, precision) = (figure(last, "Success "), figure(last, "Precision "));
     assert!((0.0..=100.0).contains(&success), "{last}");
@@ -48,19 +36,14 @@ fn demo_tracks_a_simulated_robot_scene_with_the_shipped_model() {
 
 #[test]
 fn demo_without_a_model_says_which_file_is_missing() {
-    let out = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
-        .args(["demo", "--model", "/nonexistent/model.pvw"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = pvtrack().stderr_of_failure(["demo", "--model", "/nonexistent/model.pvw"]);
     assert!(err.contains("/nonexistent/model.pvw"), "{err}");
 }
 
 /// A short simulated open-field scene in `dir/scene` (seed 3); answers its path.
 fn open_field(dir: &Path, frames: &str) -> String {
     let scene = dir.join("scene").to_str().unwrap().to_owned();
-    pvtrack(&[
+    pvtrack().stdout_of([
         "sim",
         "robot",
         "--scenario",
@@ -82,7 +65,7 @@ fn train_exports_a_model_that_eval_loads() {
     let scene = scene.as_str();
     let model = tmp.path().join("m.pvw");
     let model = model.to_str().unwrap();
-    let log = pvtrack(&[
+    let log = pvtrack().stdout_of([
         "train",
         "--data",
         scene,
@@ -99,7 +82,7 @@ fn train_exports_a_model_that_eval_loads() {
     ]);
     assert!(log.contains("epoch   0"), "{log}");
     assert!(Path::new(model).exists());
-    let report: serde_json::Value = serde_json::from_str(&pvtrack(&[
+    let report: serde_json::Value = serde_json::from_str(&pvtrack().stdout_of([
         "eval",
         "--data",
         scene,
@@ -123,7 +106,7 @@ fn eval_runs_the_shipped_model_unless_told_otherwise() {
     let report = |extra: &[&str]| -> serde_json::Value {
         let mut args = vec!["eval", "--data", scene, "--scenes", "0", "--json"];
         args.extend_from_slice(extra);
-        serde_json::from_str(&pvtrack(&args)).unwrap()
+        serde_json::from_str(&pvtrack().stdout_of(&args)).unwrap()
     };
     let default = report(&[]);
     let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw");

@@ -136,15 +136,13 @@ fn eval_refuses_an_object_folder_and_a_category_with_no_tracklets() {
 
 #[test]
 fn pvtrack_runs_every_frame_from_a_model_file_and_refuses_a_corrupt_one() {
-    use pvtrack_tracker::network::{container_len, random_init, write_container};
     let Some(data) = simulated() else { return };
     let tmp = tempfile::tempdir().unwrap();
     // No trained model ships yet: seeded random weights exercise the whole
     // path (file, checks, network, loop, scoring), not the accuracy.
-    let mut bytes = vec![0u8; container_len()];
-    let n = write_container(&mut bytes, random_init(7)).unwrap();
+    let mut bytes = pvtrack_std::model::seeded_container(7).unwrap();
     let model = tmp.path().join("random.pvw");
-    std::fs::write(&model, &bytes[..n]).unwrap();
+    std::fs::write(&model, &bytes).unwrap();
     for ablate in [
         vec![],
         vec![AblationSwitch::NoImage, AblationSwitch::NoAntiShake],
@@ -164,6 +162,7 @@ fn pvtrack_runs_every_frame_from_a_model_file_and_refuses_a_corrupt_one() {
         }
     }
     // One flipped byte: the CRC catches it and the error names the file.
+    let n = bytes.len();
     bytes[n / 2] ^= 0x40;
     let bad = tmp.path().join("corrupt.pvw");
     std::fs::write(&bad, &bytes[..n]).unwrap();

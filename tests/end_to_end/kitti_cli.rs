@@ -2,28 +2,12 @@
 //! `train` refusing settings out of range.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use pvtrack_cli::show_frame::FRAME_BEV;
+use pvtrack_testkit::cli::{run, succeeded};
 use pvtrack_testkit::data::require;
 
-fn pvtrack(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
-        .args(args)
-        .output()
-        .expect("run pvtrack");
-    out
-}
-
-fn stdout_of(args: &[&str]) -> String {
-    let out = pvtrack(args);
-    assert!(
-        out.status.success(),
-        "pvtrack {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
+use crate::pvtrack;
 
 #[test]
 fn kitti_info_json_counts_the_pedestrian_tracklets() {
@@ -31,7 +15,7 @@ fn kitti_info_json_counts_the_pedestrian_tracklets() {
         return;
     };
     let dir = dir.to_str().unwrap();
-    let train: serde_json::Value = serde_json::from_str(&stdout_of(&[
+    let train: serde_json::Value = serde_json::from_str(&pvtrack().stdout_of([
         "kitti-info",
         dir,
         "--scenes",
@@ -43,7 +27,7 @@ fn kitti_info_json_counts_the_pedestrian_tracklets() {
         train["Pedestrian"],
         serde_json::json!({"tracklets": 96, "frames": 4600})
     );
-    let val: serde_json::Value = serde_json::from_str(&stdout_of(&[
+    let val: serde_json::Value = serde_json::from_str(&pvtrack().stdout_of([
         "kitti-info",
         dir,
         "--scenes",
@@ -57,7 +41,7 @@ fn kitti_info_json_counts_the_pedestrian_tracklets() {
     );
     assert!(val.get("DontCare").is_none());
     // Without --scenes: all of them; without --json: a table.
-    let table = stdout_of(&["kitti-info", dir]);
+    let table = pvtrack().stdout_of(["kitti-info", dir]);
     let row = table
         .lines()
         .find(|l| l.starts_with("Pedestrian"))
@@ -73,9 +57,7 @@ fn kitti_info_fails_clearly_on_a_missing_scene() {
     let Some(dir) = require("kitti/tracking/training") else {
         return;
     };
-    let out = pvtrack(&["kitti-info", dir.to_str().unwrap(), "--scenes", "40"]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = pvtrack().stderr_of_failure(["kitti-info", dir.to_str().unwrap(), "--scenes", "40"]);
     assert!(err.contains("label_02/0040.txt"), "{err}");
 }
 
@@ -93,7 +75,7 @@ fn show_frame_writes_both_pictures() {
     };
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("pictures");
-    let stdout = stdout_of(&[
+    let stdout = pvtrack().stdout_of([
         "show-frame",
         "--kitti",
         kitti.to_str().unwrap(),
@@ -117,16 +99,10 @@ fn show_frame_defaults_to_the_shared_data() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+    succeeded(&run(pvtrack()
+        .command()
         .arg("show-frame")
-        .current_dir(tmp.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+        .current_dir(tmp.path())));
     check_png(&tmp.path().join("out/frame_camera.png"), (1224, 370));
     check_png(&tmp.path().join("out/frame_bev.png"), FRAME_BEV.size());
 }
@@ -134,15 +110,13 @@ fn show_frame_defaults_to_the_shared_data() {
 #[test]
 fn show_frame_names_the_missing_file() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = pvtrack(&[
+    let err = pvtrack().stderr_of_failure([
         "show-frame",
         "--kitti",
         tmp.path().to_str().unwrap(),
         "--out",
         "unused",
     ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("velodyne/000000.bin"), "{err}");
 }
 
@@ -162,9 +136,7 @@ fn eval_refuses_tracking_settings_out_of_range_by_name() {
         ("--occlusion-radius", "NaN"),
     ] {
         let setting = format!("{flag}={bad}");
-        let out = pvtrack(&["eval", "--data", "/nonexistent", &setting]);
-        assert!(!out.status.success(), "{setting}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = pvtrack().stderr_of_failure(["eval", "--data", "/nonexistent", &setting]);
         assert!(err.contains(flag), "{setting}: {err}");
     }
 }
@@ -179,7 +151,7 @@ fn train_refuses_a_probability_out_of_range() {
         ("--distractor", "NaN"),
     ] {
         let setting = format!("{flag}={bad}");
-        let out = pvtrack(&[
+        let err = pvtrack().stderr_of_failure([
             "train",
             "--data",
             "/nonexistent",
@@ -187,8 +159,6 @@ fn train_refuses_a_probability_out_of_range() {
             "/nonexistent/m.pvw",
             &setting,
         ]);
-        assert!(!out.status.success(), "{setting}");
-        let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(flag), "{setting}: {err}");
     }
 }

@@ -1,8 +1,8 @@
 //! `pvtrack decode` end to end on the real VLP-16 capture.
 
-use std::process::Command;
-
+use crate::pvtrack;
 use pvtrack_std::pcd::Pcd;
+use pvtrack_testkit::cli::{failed, succeeded};
 use pvtrack_testkit::data::require;
 
 #[test]
@@ -11,7 +11,8 @@ fn decode_writes_numbered_pcd_scans_of_the_real_vlp16_capture() {
         return;
     };
     let out = tempfile::tempdir().unwrap();
-    let run = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+    let run = pvtrack()
+        .command()
         .args([
             "decode",
             "--lidar",
@@ -25,12 +26,7 @@ fn decode_writes_numbered_pcd_scans_of_the_real_vlp16_capture() {
         .arg(out.path())
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "stdout {stdout}\nstderr {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let stdout = succeeded(&run);
     // "2 scans (1 full turns), N points -> DIR" then the counters.
     assert!(stdout.starts_with("2 scans (1 full turns), "), "{stdout}");
     assert!(stdout.contains("packets 84 |"), "{stdout}");
@@ -76,25 +72,25 @@ fn decode_writes_numbered_pcd_scans_of_the_real_vlp16_capture() {
 fn decode_fails_cleanly_on_bad_arguments() {
     let out = tempfile::tempdir().unwrap();
     let missing = out.path().join("missing.pcap");
-    let run = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+    let run = pvtrack()
+        .command()
         .args(["decode", "--lidar", "qt64", "--pcap"])
         .arg(&missing)
         .arg("--out-dir")
         .arg(out.path())
         .output()
         .unwrap();
-    assert!(!run.status.success());
-    let stderr = String::from_utf8_lossy(&run.stderr);
+    let stderr = failed(&run);
     assert!(stderr.contains("calibration file"), "{stderr}");
 
-    let run = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+    let run = pvtrack()
+        .command()
         .args(["decode", "--lidar", "vlp16", "--pcap"])
         .arg(&missing)
         .arg("--out-dir")
         .arg(out.path())
         .output()
         .unwrap();
-    assert!(!run.status.success());
-    let stderr = String::from_utf8_lossy(&run.stderr);
+    let stderr = failed(&run);
     assert!(stderr.contains("missing.pcap"), "{stderr}");
 }

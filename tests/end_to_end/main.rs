@@ -1,6 +1,13 @@
 //! End-to-end tests across crates: the `pvtrack` program (as `pvtrack-e2e`), replay over
 //! a pty, the simulator against real KITTI, evaluation on simulated folders.
 
+use pvtrack_testkit::cli::Program;
+
+/// The `pvtrack` program under test.
+fn pvtrack() -> Program {
+    Program::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+}
+
 mod bench_cli;
 mod calibrate_cli;
 mod demo_cli;

@@ -3,10 +3,12 @@
 //! its f32 value; bad input is refused.
 
 use std::path::Path;
-use std::process::Command;
 
 use pvtrack_cli::quantize::quantize;
 use pvtrack_std::model::ModelFile;
+use pvtrack_testkit::cli::{failed, succeeded};
+
+use crate::pvtrack;
 
 const SHIPPED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw");
 
@@ -37,33 +39,26 @@ fn the_shipped_model_quantizes_into_256_kib() {
 fn the_command_writes_a_model_that_tracks() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("int8.pvw");
-    let run = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+    let run = pvtrack()
+        .command()
         .args(["quantize", "--model", SHIPPED, "--out"])
         .arg(&out)
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let stdout = succeeded(&run);
     // By default the five matrices of the HPN stay f32.
     assert!(stdout.contains("58 linear weight matrices"), "{stdout}");
     let len = std::fs::metadata(&out).unwrap().len();
     assert!(len <= 256 * 1024, "{len} bytes");
     assert!(stdout.contains(&format!("→ {len} bytes")), "{stdout}");
     // The int8 model runs the tracker: a few frames of the bench scene.
-    let bench = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+    let bench = pvtrack()
+        .command()
         .args(["bench", "--frames", "3", "--model"])
         .arg(&out)
         .output()
         .unwrap();
-    assert!(
-        bench.status.success(),
-        "{}",
-        String::from_utf8_lossy(&bench.stderr)
-    );
+    succeeded(&bench);
 }
 
 #[test]
@@ -75,15 +70,15 @@ fn a_corrupt_or_missing_model_is_refused_by_name() {
     bytes[n / 2] ^= 1;
     std::fs::write(&bad, &bytes).unwrap();
     for input in [bad, dir.path().join("absent.pvw")] {
-        let run = Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
+        let run = pvtrack()
+            .command()
             .args(["quantize", "--model"])
             .arg(&input)
             .arg("--out")
             .arg(dir.path().join("out.pvw"))
             .output()
             .unwrap();
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(!run.status.success());
+        let stderr = failed(&run);
         let name = input.file_name().unwrap().to_string_lossy().into_owned();
         assert!(stderr.contains(&name), "{stderr}");
         assert!(!dir.path().join("out.pvw").exists());

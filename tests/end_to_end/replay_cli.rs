@@ -3,18 +3,17 @@
 //! every scan's target state over a pty link whose far end decodes them.
 
 use std::net::UdpSocket;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
 use pvtrack_std::lidar::capture::{PacketSource, PcapSource};
 use pvtrack_std::lidar::SkipStats;
+use pvtrack_testkit::cli::{failed, succeeded};
 use pvtrack_testkit::data::require;
 
-const INIT: &str = "4,0,-0.5,0.5,0.6,1.7,0";
+use crate::pvtrack;
 
-fn pvtrack() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
-}
+const INIT: &str = "4,0,-0.5,0.5,0.6,1.7,0";
 
 #[test]
 fn replay_vlp16_capture_reports_every_scan_over_a_pty() {
@@ -24,6 +23,7 @@ fn replay_vlp16_capture_reports_every_scan_over_a_pty() {
     let tmp = tempfile::tempdir().unwrap();
     let results = tmp.path().join("replay.csv");
     let out = pvtrack()
+        .command()
         .args([
             "replay", "--lidar", "vlp16", "--link", "pty", "--init", INIT,
         ])
@@ -35,12 +35,7 @@ fn replay_vlp16_capture_reports_every_scan_over_a_pty() {
         .arg(&results)
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = succeeded(&out);
     // 603 packets of 4 bag messages assemble into 5 scans (the partial ones at both ends included).
     assert!(stdout.contains("5 scans"), "{stdout}");
     assert!(
@@ -66,6 +61,7 @@ fn replay_refuses_bad_arguments_with_a_reason() {
     };
     let pcap = dir.join("packets.pcap");
     let short = pvtrack()
+        .command()
         .args([
             "replay",
             "--lidar",
@@ -77,9 +73,9 @@ fn replay_refuses_bad_arguments_with_a_reason() {
         .arg(&pcap)
         .output()
         .unwrap();
-    assert!(!short.status.success());
-    assert!(String::from_utf8_lossy(&short.stderr).contains("expected 7 numbers"));
+    assert!(failed(&short).contains("expected 7 numbers"));
     let flat = pvtrack()
+        .command()
         .args([
             "replay",
             "--lidar",
@@ -91,17 +87,18 @@ fn replay_refuses_bad_arguments_with_a_reason() {
         .arg(&pcap)
         .output()
         .unwrap();
-    assert!(!flat.status.success());
+    failed(&flat);
     let no_calib = pvtrack()
+        .command()
         .args(["replay", "--lidar", "qt64", "--init", INIT])
         .arg("--pcap")
         .arg(&pcap)
         .output()
         .unwrap();
-    assert!(!no_calib.status.success());
-    let msg = String::from_utf8_lossy(&no_calib.stderr).to_lowercase();
+    let msg = failed(&no_calib).to_lowercase();
     assert!(msg.contains("calib"), "{msg}");
     let images = pvtrack()
+        .command()
         .args(["replay", "--lidar", "qt64", "--init", INIT])
         .arg("--pcap")
         .arg(&pcap)
@@ -110,8 +107,7 @@ fn replay_refuses_bad_arguments_with_a_reason() {
         .args(["--images", "/nonexistent"])
         .output()
         .unwrap();
-    assert!(!images.status.success());
-    assert!(String::from_utf8_lossy(&images.stderr).contains("--camera-calib"));
+    assert!(failed(&images).contains("--camera-calib"));
 }
 
 #[test]
@@ -126,6 +122,7 @@ fn live_tracks_packets_sent_over_udp_on_loopback() {
         .unwrap()
         .port();
     let child = pvtrack()
+        .command()
         .args([
             "live",
             "--lidar",
@@ -159,12 +156,7 @@ fn live_tracks_packets_sent_over_udp_on_loopback() {
     }
     assert_eq!(sent, 603);
     let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = succeeded(&out);
     let scans: usize = stdout.split_whitespace().next().unwrap().parse().unwrap();
     assert!(scans >= 4, "{stdout}");
     assert!(

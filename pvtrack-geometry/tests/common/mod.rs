@@ -77,21 +77,3 @@ pub fn cloud_with_junk(max: usize) -> impl Strategy<Value = Vec<Point>> {
         0..max,
     )
 }
-
-/// SplitMix64: a tiny seeded generator for Monte-Carlo estimates.
-pub struct SplitMix(pub u64);
-
-impl SplitMix {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [-0.5, 0.5), double precision.
-    pub fn centred(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    }
-}

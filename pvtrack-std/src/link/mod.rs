@@ -6,7 +6,6 @@
 //! pseudo-terminal pair made on the spot, for self-tests).
 
 pub mod can;
-pub mod noise;
 pub mod self_test;
 pub mod serial;
 
