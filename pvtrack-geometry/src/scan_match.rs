@@ -73,8 +73,9 @@ impl Occupancy {
             if dx * dx + dy * dy <= exclude2 {
                 continue;
             }
-            let i = libm::floorf(p.x / MATCH_CELL) as i64 - grid.origin[0] as i64;
-            let j = libm::floorf(p.y / MATCH_CELL) as i64 - grid.origin[1] as i64;
+            // A finite coordinate far out saturates the cast; saturating keeps it out of the grid.
+            let i = (libm::floorf(p.x / MATCH_CELL) as i64).saturating_sub(grid.origin[0] as i64);
+            let j = (libm::floorf(p.y / MATCH_CELL) as i64).saturating_sub(grid.origin[1] as i64);
             if (0..MATCH_CELLS as i64).contains(&i) && (0..MATCH_CELLS as i64).contains(&j) {
                 let bit: Row = 1 << j;
                 let row = &mut grid.rows[i as usize];

@@ -437,7 +437,8 @@ pub fn world_motion(
     b: &Box3,
     max_ambiguity: f32,
 ) -> Option<Isometry> {
-    if !(max_ambiguity > 0.0) {
+    // A NaN bound turns scan matching off, as "not above 0".
+    if max_ambiguity.partial_cmp(&0.0) != Some(core::cmp::Ordering::Greater) {
         return None;
     }
     let [dx, dy] = world_step(
