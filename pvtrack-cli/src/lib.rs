@@ -1,7 +1,6 @@
 //! The `pvtrack` command line: every command's arguments and code, the
 //! evaluation (One Pass Evaluation over KITTI-layout folders) and its
 //! pictures. The binary (`src/main.rs`) only lists the commands.
-#![deny(missing_docs)]
 
 pub mod bench;
 pub mod calibrate;

@@ -49,7 +49,6 @@
 //! # Ok::<(), pvtrack_geometry::GeometryError>(())
 //! ```
 #![cfg_attr(not(test), no_std)]
-#![deny(missing_docs)]
 
 mod bbox;
 mod camera;

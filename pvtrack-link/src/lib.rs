@@ -21,7 +21,6 @@
 //! assert_eq!(decoded, [Ok(msg)]);
 //! ```
 #![cfg_attr(not(test), no_std)]
-#![deny(missing_docs)]
 
 pub mod can;
 mod error;

@@ -6,7 +6,6 @@
 //! functions come from `libm` or from [`exp`] (plain IEEE arithmetic), so firmware and Linux
 //! compute the same bits.
 #![cfg_attr(not(test), no_std)]
-#![deny(missing_docs)]
 
 pub mod activation;
 pub mod arena;

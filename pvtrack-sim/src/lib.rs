@@ -6,7 +6,6 @@
 //! so occlusion is real in both. All randomness is hashed from
 //! (seed, what, where), so output is byte-identical for the same input and
 //! seed, whatever the thread count.
-#![deny(missing_docs)]
 
 pub mod actors;
 pub mod rng;

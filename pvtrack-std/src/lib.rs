@@ -4,7 +4,6 @@
 //!
 //! The `pvtrack` command line that uses all this is the `pvtrack-cli` crate;
 //! this one carries no CLI, no training and no simulator.
-#![deny(missing_docs)]
 
 pub mod camera;
 pub mod kitti;

@@ -2,7 +2,6 @@
 //! baseline, OPE metrics, the recording format, and the conversion of its
 //! answers into the robot link's messages ([`reporter`]).
 #![cfg_attr(not(test), no_std)]
-#![deny(missing_docs)]
 
 pub mod anti_shake;
 pub mod baseline;

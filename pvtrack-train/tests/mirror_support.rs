@@ -17,16 +17,19 @@ use pvtrack_train::network::CandleNetwork;
 use pvtrack_train::rng::SplitMix64;
 use pvtrack_train::weights_file::AlignedBytes;
 
+/// Largest relative error a stage may show between candle and the `pvtrack-nn` reference.
 pub const TOLERANCE: f32 = 1e-4;
 const ORIGIN: Point = Point::new(0.0, 0.0, 0.0, 0.0);
 
 /// One container of `random_init(seed)` weights.
 pub struct SeededWeights {
+    /// The container as written.
     pub bytes: Vec<u8>,
     aligned: AlignedBytes,
 }
 
 impl SeededWeights {
+    /// The container of `random_init(seed)`.
     pub fn new(seed: u64) -> Self {
         let mut bytes = vec![0u8; container_len()];
         let len = write_container(&mut bytes, random_init(seed)).unwrap();
@@ -35,10 +38,12 @@ impl SeededWeights {
         Self { bytes, aligned }
     }
 
+    /// The weights as the tracker opens them.
     pub fn weights(&self) -> Weights<'_, ModelConfig> {
         Weights::open(self.aligned.as_bytes()).unwrap()
     }
 
+    /// The same weights in candle's mirror.
     pub fn candle(&self) -> CandleNetwork {
         CandleNetwork::from_container(&self.bytes).unwrap()
     }
@@ -46,16 +51,23 @@ impl SeededWeights {
 
 /// One scan with an optional camera.
 pub struct FrameData {
+    /// The scan, sensor frame.
     pub points: Vec<Point>,
+    /// The camera image: width, height, RGB bytes.
     pub image: Option<(u16, u16, Vec<u8>)>,
+    /// The camera's calibration.
     pub calib: Option<Calib>,
 }
 
 /// A first frame with the target's box, and the next frame tracked from `previous`.
 pub struct Scene {
+    /// The first frame.
     pub first: FrameData,
+    /// The target's box in the first frame.
     pub target: Box3,
+    /// The frame tracked.
     pub current: FrameData,
+    /// The box it is tracked from.
     pub previous: Box3,
 }
 
@@ -141,12 +153,16 @@ pub fn kitti_scene() -> Option<Scene> {
 
 /// A branch's inputs, owned.
 pub struct OwnedBranch {
+    /// The resampled points.
     pub points: Vec<Point>,
+    /// Each point's image cell (`NO_CELL` for none).
     pub cells: Vec<u16>,
+    /// The image crop's values, when there is a camera.
     pub image: Option<Vec<f32>>,
 }
 
 impl OwnedBranch {
+    /// Borrowed, as the network takes it.
     pub fn input(&self) -> BranchInput<'_> {
         BranchInput {
             points: &self.points,
@@ -171,8 +187,11 @@ impl OwnedBranch {
     }
 }
 
+/// Both branches' inputs for one update.
 pub struct Inputs {
+    /// The search region's.
     pub search: OwnedBranch,
+    /// The template's.
     pub template: OwnedBranch,
 }
 
@@ -302,6 +321,7 @@ pub struct Report {
 }
 
 impl Report {
+    /// An empty report for the check `name`.
     pub fn new(name: &str) -> Self {
         Self {
             name: name.to_owned(),
@@ -309,11 +329,13 @@ impl Report {
         }
     }
 
+    /// Records a stage's largest error, candle against the reference.
     pub fn stage(&mut self, stage: &str, candle: &[f32], reference: &[f32]) {
         self.lines
             .push((stage.to_owned(), max_error(candle, reference)));
     }
 
+    /// [`Report::stage`] for a candle tensor.
     pub fn tensor(&mut self, stage: &str, candle: &Tensor, reference: &[f32]) {
         self.stage(stage, &values(candle).unwrap(), reference);
     }
@@ -332,6 +354,7 @@ impl Report {
     }
 }
 
+/// Proposals flattened: centre, yaw and score of each.
 pub fn proposal_values(p: &[pvtrack_tracker::network::Proposal]) -> Vec<f32> {
     p.iter()
         .flat_map(|p| [p.center[0], p.center[1], p.center[2], p.yaw, p.score])
