@@ -8,6 +8,7 @@ fn pvtrack() -> Program {
     Program::new(env!("CARGO_BIN_EXE_pvtrack-e2e"))
 }
 
+mod architecture;
 mod bench_cli;
 mod calibrate_cli;
 mod demo_cli;
