@@ -23,6 +23,7 @@ mod pack;
 pub mod pointnet;
 pub mod quant;
 pub mod resample;
+pub mod rng;
 pub mod tensor;
 pub mod weights;
 

@@ -3,15 +3,16 @@
 //! - [`data`]: where the real data lives, and a test's way to skip (or, on CI, fail) when it
 //!   is missing;
 //! - [`kitti`]: a real KITTI calibration, as numbers;
-//! - [`rng`]: a seeded generator ([`SplitMix64`](rng::SplitMix64));
+//! - [`rng`]: a seeded generator ([`SplitMix64`](rng::SplitMix64), `pvtrack-nn`'s);
 //! - [`link_noise`]: a noisy channel for robot-link frames;
 //! - [`cli`]: running a program under test and checking how it ended.
 //!
 //! Seeded weights are `pvtrack_tracker::network::random_init` written by
 //! `pvtrack_std::model::seeded_model` (the app makes them too, when no model file is given).
 //!
-//! Not published. It depends on `pvtrack-link` alone (for the noisy channel's frames), so every
-//! crate of the workspace but that one may take it as a dev-dependency without a cycle.
+//! Not published. It depends on `pvtrack-nn` (the generator) and `pvtrack-link` (the noisy
+//! channel's frames) alone, so every crate of the workspace but those two may take it as a
+//! dev-dependency without a cycle.
 
 pub mod cli;
 pub mod data;

@@ -11,7 +11,7 @@ use criterion::Criterion;
 use pvtrack_nn as nn;
 use pvtrack_nn::{Shape, TensorMut};
 use pvtrack_train::mirror::{self, AttentionParams, LinearParams};
-use pvtrack_train::rng::SplitMix64;
+use pvtrack_train::rng::{SplitMix64, UniformVec};
 
 fn values(t: &Tensor) -> Vec<f32> {
     mirror::values(t).unwrap()

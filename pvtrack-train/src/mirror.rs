@@ -6,7 +6,7 @@
 
 use candle_core::{DType, Device, Module, Result, Tensor, D};
 
-use crate::rng::SplitMix64;
+use crate::rng::{SplitMix64, UniformVec};
 
 /// A linear layer's parameters, in torch layout.
 #[derive(Debug, Clone)]

@@ -5,7 +5,7 @@ use candle_core::{Result, Tensor};
 use pvtrack_nn as nn;
 use pvtrack_nn::{Shape, TensorMut};
 use pvtrack_train::mirror::{self, AttentionParams, BlockParams, LayerNormParams, LinearParams};
-use pvtrack_train::rng::SplitMix64;
+use pvtrack_train::rng::{SplitMix64, UniformVec};
 
 const TOLERANCE: f32 = 1e-4;
 
