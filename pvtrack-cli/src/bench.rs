@@ -2,7 +2,7 @@
 //! and the paper's split (input preparation / network / post-processing, its 8 / 12.8 / 0.5 ms
 //! on a GTX 1080 Ti), on a simulated robot scene (VLP-16 scans and the 640×480 camera,
 //! N_s = 1024) it generates itself. [`robot_scene`] is public so the criterion bench in
-//! `pvtrack-train` times the same frames.
+//! `pvtrack-cli` (`benches/update.rs`) times the same frames.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
