@@ -35,7 +35,7 @@ ROBOT_SEEDS="11 12 13"
 SCENARIOS="open-field slope grove corridor crowd-crossing night stairs"
 LABEL=${LABEL:-$(basename "$MODEL" .pvw)${OPTIONS:+-$(echo "$OPTIONS" | tr -c 'a-zA-Z0-9.\n-' _)}}
 OUT=$WORK/suite-results/$LABEL
-[ -x "$P" ] || cargo build --release --quiet -p pvtrack-std --manifest-path "$REPO/Cargo.toml"
+[ -x "$P" ] || cargo build --release --quiet -p pvtrack-cli --manifest-path "$REPO/Cargo.toml"
 mkdir -p "$WORK/suite-robot" "$OUT"
 
 [ -d "$WORK/suite-kitti" ] ||

@@ -6,15 +6,14 @@
 //! pseudo-terminal pair made on the spot, for self-tests).
 
 pub mod can;
-pub mod noise;
+pub mod self_test;
 pub mod serial;
-pub mod test_cmd;
 
 use std::fmt;
 use std::path::PathBuf;
 use std::str::FromStr;
 
-pub use pvtrack_tracker::link::{CanLink, LinkStats, Message, SerialLink};
+pub use pvtrack_link::{CanLink, LinkStats, Message, SerialLink};
 
 /// Baud rate when a `serial:` spec names none.
 pub const DEFAULT_BAUD: u32 = 115_200;
