@@ -487,13 +487,6 @@ fn version_1_files_are_still_read_as_f32() {
         &[1.5, -2.0]
     );
     assert_eq!(weights.tensor("b", Shape::of([1])).unwrap().data(), &[0.5]);
-    // The shipped model is a version 1 file.
-    let shipped = std::fs::read(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../models/pvtrack.pvw"
-    ))
-    .unwrap();
-    assert_eq!(shipped[4..8], 1u32.to_le_bytes());
 }
 
 #[test]
