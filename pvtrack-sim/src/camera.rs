@@ -2,7 +2,7 @@
 //! sun + sky shading.
 
 use image::{Rgb, RgbImage};
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Matrix3x4, Rotation3};
 use pvtrack_geometry::{Calib, Vec3};
 use rayon::prelude::*;
 
@@ -92,6 +92,18 @@ impl PinholeCamera {
             origin,
             pixel_to_dir: optical_to_scene * k_inv,
             dir_to_pixel: k * optical_to_scene.transpose(),
+        }
+    }
+
+    /// The camera carried by a sensor that tilts by `tilt` (sensor axes →
+    /// scene axes): a camera given in the sensor frame, placed in the scene.
+    pub fn tilted(&self, tilt: &Rotation3<f32>) -> Self {
+        let r = *tilt.matrix();
+        Self {
+            origin: r * self.origin,
+            pixel_to_dir: r * self.pixel_to_dir,
+            dir_to_pixel: self.dir_to_pixel * r.transpose(),
+            ..*self
         }
     }
 
@@ -282,56 +294,116 @@ pub fn owner_mask(cam: &PinholeCamera, scene: &FrameScene) -> Vec<Option<Owner>>
         .collect()
 }
 
+/// The cameras generated scenes can carry, by the names the command line takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CameraKind {
+    /// KITTI's left colour camera, [`kitti_calib`], 1242 × 375.
+    Kitti,
+    /// PandaSet's front camera, [`pandaset_calib`], 960 × 540.
+    Pandaset,
+    /// The robot's RealSense-like camera, [`crate::robot::camera_calib`], 640 × 480.
+    Robot,
+}
+
+named_kinds!(CameraKind, "camera", "camera", [
+    Kitti => "kitti",
+    Pandaset => "pandaset",
+    Robot => "robot",
+]);
+
+impl CameraKind {
+    /// The calibration (LiDAR frame → image) and the image size.
+    pub fn calib_and_size(self) -> (Calib, (u32, u32)) {
+        match self {
+            Self::Kitti => (kitti_calib(), crate::resim::KITTI_IMAGE_SIZE),
+            Self::Pandaset => (pandaset_calib(), PANDASET_IMAGE_SIZE),
+            Self::Robot => (crate::robot::camera_calib(), crate::robot::CAMERA_SIZE),
+        }
+    }
+}
+
+/// PandaSet's front camera image size after the folder's halving.
+pub const PANDASET_IMAGE_SIZE: (u32, u32) = (960, 540);
+
+/// KITTI's left colour camera (1242 × 375) as calibrated for object frame
+/// 000000 (`calib/000000.txt` of the object benchmark): the camera of
+/// generated scenes that use KITTI's.
+pub fn kitti_calib() -> Calib {
+    Calib {
+        p2: Matrix3x4::new(
+            707.0493,
+            0.0,
+            604.0814,
+            45.75831,
+            0.0,
+            707.0493,
+            180.5066,
+            -0.3454157,
+            0.0,
+            0.0,
+            1.0,
+            0.004981016,
+        ),
+        r0_rect: Matrix3::new(
+            0.9999128,
+            0.01009263,
+            -0.008511932,
+            -0.01012729,
+            0.9999406,
+            -0.004037671,
+            0.008470675,
+            0.004123522,
+            0.9999556,
+        ),
+        tr_velo_to_cam: Matrix3x4::new(
+            0.006927964,
+            -0.9999722,
+            -0.002757829,
+            -0.02457729,
+            -0.001162982,
+            0.002749836,
+            -0.9999955,
+            -0.06127237,
+            0.9999753,
+            0.006931141,
+            -0.001143899,
+            -0.3321029,
+        ),
+    }
+}
+
+/// PandaSet's front camera as its folder's `calib/0001.txt` gives it
+/// (`../shared/data/pandaset`: the camera's real 3 × 4 projection of the
+/// axis-changed LiDAR frame, 960 × 540 after halving): about 0.6 m ahead of
+/// and 0.1 m above the Pandar64.
+pub fn pandaset_calib() -> Calib {
+    Calib {
+        p2: Matrix3x4::new(
+            9.826565e+02,
+            -2.009462e+01,
+            4.893312e+02,
+            -2.948556e+02,
+            1.742669e+01,
+            9.840405e+02,
+            2.449249e+02,
+            -3.710918e+01,
+            -4.466324e-03,
+            -3.245873e-03,
+            9.999846e-01,
+            -5.957434e-01,
+        ),
+        r0_rect: Matrix3::identity(),
+        // x_cam = −y, y_cam = −z, z_cam = x.
+        tr_velo_to_cam: Matrix3x4::new(
+            0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+        ),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Matrix3x4;
     use pvtrack_geometry::Projection;
-
-    /// KITTI object frame 000000's calibration.
-    pub(crate) fn kitti_calib() -> Calib {
-        Calib {
-            p2: Matrix3x4::new(
-                707.0493,
-                0.0,
-                604.0814,
-                45.75831,
-                0.0,
-                707.0493,
-                180.5066,
-                -0.3454157,
-                0.0,
-                0.0,
-                1.0,
-                0.004981016,
-            ),
-            r0_rect: Matrix3::new(
-                0.9999128,
-                0.01009263,
-                -0.008511932,
-                -0.01012729,
-                0.9999406,
-                -0.004037671,
-                0.008470675,
-                0.004123522,
-                0.9999556,
-            ),
-            tr_velo_to_cam: Matrix3x4::new(
-                0.006927964,
-                -0.9999722,
-                -0.002757829,
-                -0.02457729,
-                -0.001162982,
-                0.002749836,
-                -0.9999955,
-                -0.06127237,
-                0.9999753,
-                0.006931141,
-                -0.001143899,
-                -0.3321029,
-            ),
-        }
-    }
 
     #[test]
     fn kitti_camera_rays_invert_the_calibration() {

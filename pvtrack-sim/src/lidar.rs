@@ -32,6 +32,65 @@ const QT64_AZIMUTHS: [f32; 64] = [
     -7.493, -7.892,
 ];
 
+/// Hesai Pandar64 per-laser elevations, degrees (laser 1 first), from the
+/// sensor's angle correction file `Pandar64.csv` in tier4/nebula (Apache-2.0):
+/// +14.9° … −24.879°, 0.17° apart between +2° and −6°.
+const PANDAR64_ELEVATIONS: [f32; 64] = [
+    14.9, 11.05, 8.077, 5.075, 3.058, 2.046, 1.878, 1.706, 1.54, 1.369, 1.202, 1.031, 0.864, 0.693,
+    0.526, 0.355, 0.187, 0.018, -0.151, -0.319, -0.49, -0.657, -0.827, -0.995, -1.166, -1.333,
+    -1.504, -1.67, -1.842, -2.01, -2.18, -2.347, -2.518, -2.682, -2.855, -3.022, -3.192, -3.357,
+    -3.53, -3.694, -3.866, -4.032, -4.203, -4.367, -4.54, -4.702, -4.874, -5.039, -5.211, -5.373,
+    -5.547, -5.708, -5.88, -6.043, -7.045, -8.041, -9.042, -10.027, -11.014, -11.988, -12.956,
+    -13.912, -18.871, -24.879,
+];
+
+/// Pandar64 per-laser azimuth offsets, degrees, from the same file: the
+/// lasers between +1.9° and −5.9° fire in six staggered columns.
+const PANDAR64_AZIMUTHS: [f32; 64] = [
+    -1.042, -1.042, -1.042, -1.042, -1.042, -1.042, 1.042, 3.125, 5.208, -5.208, -3.125, -1.042,
+    1.042, 3.125, 5.208, -5.208, -3.125, -1.042, 1.042, 3.125, 5.208, -5.208, -3.125, -1.042,
+    1.042, 3.125, 5.208, -5.208, -3.125, -1.042, 1.042, 3.125, 5.208, -5.208, -3.125, -1.042,
+    1.042, 3.125, 5.208, -5.208, -3.125, -1.042, 1.042, 3.125, 5.208, -5.208, -3.125, -1.042,
+    1.042, 3.125, 5.208, -5.208, -3.125, -1.042, -1.042, -1.042, -1.042, -1.042, -1.042, -1.042,
+    -1.042, -1.042, -1.042, -1.042,
+];
+
+/// The LiDARs the simulator models, by the names the command line takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LidarKind {
+    /// Velodyne HDL-64E (KITTI's), [`LidarModel::hdl64e`].
+    Hdl64e,
+    /// Hesai Pandar64 (PandaSet's), [`LidarModel::pandar64`].
+    Pandar64,
+    /// Velodyne VLP-16, [`LidarModel::vlp16`].
+    Vlp16,
+    /// RoboSense RS-LiDAR-16, [`LidarModel::rs16`].
+    Rs16,
+    /// Hesai Pandar QT64, [`LidarModel::qt64`].
+    Qt64,
+}
+
+named_kinds!(LidarKind, "lidar", "LiDAR", [
+    Hdl64e => "hdl64e",
+    Pandar64 => "pandar64",
+    Vlp16 => "vlp16",
+    Rs16 => "rs16",
+    Qt64 => "qt64",
+]);
+
+impl LidarKind {
+    /// The model of this kind.
+    pub fn model(self) -> LidarModel {
+        match self {
+            Self::Hdl64e => LidarModel::hdl64e(),
+            Self::Pandar64 => LidarModel::pandar64(),
+            Self::Vlp16 => LidarModel::vlp16(),
+            Self::Rs16 => LidarModel::rs16(),
+            Self::Qt64 => LidarModel::qt64(),
+        }
+    }
+}
+
 /// A spinning LiDAR: one column of beams fired every `azimuth_step`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LidarModel {
@@ -84,6 +143,38 @@ impl LidarModel {
             min_range: 0.4,
             max_range: 100.0,
             range_sigma: 0.03,
+            dropout: 0.03,
+        }
+    }
+
+    /// Hesai Pandar64 (PandaSet's roof LiDAR) with its calibrated per-laser
+    /// elevations (+14.9° … −24.9°) and azimuth offsets; 1800 columns per turn
+    /// at 10 Hz (0.2°), ±2 cm, 0.3–200 m, from Hesai's data sheet.
+    pub fn pandar64() -> Self {
+        Self {
+            elevations_deg: PANDAR64_ELEVATIONS.to_vec(),
+            azimuth_offsets_deg: PANDAR64_AZIMUTHS.to_vec(),
+            columns: 1800,
+            min_range: 0.3,
+            max_range: 200.0,
+            range_sigma: 0.02,
+            dropout: 0.02,
+        }
+    }
+
+    /// RoboSense RS-LiDAR-16: 16 beams from −15° to +15° (2° apart) in the
+    /// user guide's channel order (−15° … −1°, then +15° … +1°, as the
+    /// project's RS-16 decoder reads them), 0.2° azimuth at 10 Hz, ±2 cm, 0.2–150 m.
+    pub fn rs16() -> Self {
+        let lower = (0..8).map(|ch| -15.0 + 2.0 * ch as f32);
+        let upper = (0..8).map(|ch| 15.0 - 2.0 * ch as f32);
+        Self {
+            elevations_deg: lower.chain(upper).collect(),
+            azimuth_offsets_deg: Vec::new(),
+            columns: 1800,
+            min_range: 0.2,
+            max_range: 150.0,
+            range_sigma: 0.02,
             dropout: 0.03,
         }
     }

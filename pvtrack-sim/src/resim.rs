@@ -1,12 +1,18 @@
 //! KITTI re-simulation: real tracking labels re-sensed by a simulated
 //! HDL-64E and left colour camera, over a generated static world.
+//!
+//! The same machinery re-senses any labelled scene: [`Setup`] says which
+//! LiDAR and camera, how high the sensor sits and how it tilts, and whether
+//! the ego poses are known (generated scenes, [`crate::street`]) or
+//! estimated from the labels (KITTI, [`crate::ego`]).
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use image::RgbImage;
+use nalgebra::Rotation3;
 use pvtrack_geometry::{Box3, Calib, Vec3};
 
-use crate::actors::{object_solids, Gait, ObjectClass};
+use crate::actors::{object_solids, walking_person, Appearance, Gait, ObjectClass};
 use crate::camera::{self, Exposure, PinholeCamera};
 use crate::ego::{self, Sighting};
 use crate::lidar::{self, LidarModel, Mount, Scan};
@@ -56,6 +62,61 @@ pub struct SimFrame {
     pub image: RgbImage,
 }
 
+/// How a re-simulation senses its scene, besides the labels and calibration.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    /// The LiDAR.
+    pub lidar: LidarModel,
+    /// The camera's image size, pixels (its projection is the scene's calibration).
+    pub image_size: (u32, u32),
+    /// Height of the LiDAR above the road, metres.
+    pub mount_height: f32,
+    /// The LiDAR's world pose in every frame, when known; `None`: estimated
+    /// from the labels ([`ego::estimate`]), the world being frame 0's LiDAR frame.
+    pub poses: Option<Vec<Pose2>>,
+    /// Per frame, the sensor's roll (about +x) and pitch (about +y, positive =
+    /// nose down), radians, as [`crate::robot`] tilts its sensors; empty: level.
+    /// Labels are then level boxes, and [`KittiResim::sensor_objects`] the boxes
+    /// in the tilted sensor frame.
+    pub attitudes: Vec<(f32, f32)>,
+    /// The line the roadside world is laid out along (world poses); `None`: the ego path.
+    pub world_path: Option<Vec<Pose2>>,
+    /// The kind of roadside.
+    pub world_style: WorldStyle,
+    /// Keep the world's pieces out of the sight lines to labelled objects
+    /// (KITTI labels only what was seen); off, trees and poles occlude people.
+    pub clear_sight_lines: bool,
+    /// More places (world x, y, radius) the roadside must leave free (a
+    /// generated road from curb to curb).
+    pub clear_discs: Vec<(f32, f32, f32)>,
+    /// Clothes of particular pedestrians, by track id (look-alikes); the
+    /// others dress as [`Appearance::for_track`] draws.
+    pub looks: BTreeMap<i32, Appearance>,
+    /// The camera's exposure.
+    pub exposure: Exposure,
+}
+
+impl Setup {
+    /// KITTI's: an HDL-64E 1.73 m above the road, level, the left colour
+    /// camera's 1242 × 375 image, ego-motion estimated from the labels, a
+    /// street world kept out of the sight lines, a clear day.
+    pub fn kitti() -> Self {
+        Self {
+            lidar: LidarModel::hdl64e(),
+            image_size: KITTI_IMAGE_SIZE,
+            mount_height: KITTI_MOUNT_HEIGHT,
+            poses: None,
+            attitudes: Vec::new(),
+            world_path: None,
+            world_style: WorldStyle::STREET,
+            clear_sight_lines: true,
+            clear_discs: Vec::new(),
+            looks: BTreeMap::new(),
+            exposure: Exposure::DAY,
+        }
+    }
+}
+
 /// A prepared re-simulation of one scene.
 #[derive(Clone, Debug)]
 pub struct KittiResim {
@@ -68,11 +129,49 @@ pub struct KittiResim {
     ground: GroundField,
     world: World,
     sun: Vec3,
+    mount_height: f32,
+    tilts: Vec<Rotation3<f32>>,
+    looks: BTreeMap<i32, Appearance>,
+    exposure: Exposure,
 }
 
 impl KittiResim {
-    /// Prepares `input` under `seed`: ego-motion, gaits, ground and world.
+    /// Prepares `input` under `seed` as KITTI senses it ([`Setup::kitti`]):
+    /// ego-motion, gaits, ground and world.
     pub fn new(input: SceneInput, seed: u64) -> Result<Self, SimError> {
+        Self::with_setup(input, seed, Setup::kitti())
+    }
+
+    /// Prepares `input` under `seed`, sensed as `setup` says. Known poses and
+    /// attitudes must number one per frame ([`SimError::BadParameter`]
+    /// otherwise), the mount height be in 0.1–5 m.
+    pub fn with_setup(input: SceneInput, seed: u64, setup: Setup) -> Result<Self, SimError> {
+        let n = input.frames.len();
+        let bad = |name, reason: String| Err(SimError::BadParameter { name, reason });
+        if setup.poses.as_ref().is_some_and(|p| p.len() != n) {
+            return bad("poses", format!("not one per frame ({n} frames)"));
+        }
+        if !setup.attitudes.is_empty() && setup.attitudes.len() != n {
+            return bad("attitudes", format!("not one per frame ({n} frames)"));
+        }
+        let finite = |p: &Pose2| p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite();
+        if !setup.poses.iter().flatten().all(finite)
+            || !setup
+                .attitudes
+                .iter()
+                .all(|(r, p)| r.abs() < 1.0 && p.abs() < 1.0)
+        {
+            return bad(
+                "poses",
+                "a pose is not finite or a tilt is past 1 rad".into(),
+            );
+        }
+        if !(0.1..=5.0).contains(&setup.mount_height) {
+            return bad(
+                "mount_m",
+                format!("{} m is not in 0.1–5 m", setup.mount_height),
+            );
+        }
         for (frame, objects) in input.frames.iter().enumerate() {
             for o in objects {
                 let b = &o.bbox;
@@ -88,27 +187,25 @@ impl KittiResim {
                 }
             }
         }
-        let (w, h) = KITTI_IMAGE_SIZE;
+        let (w, h) = setup.image_size;
         let camera =
             PinholeCamera::from_kitti(&input.calib, w, h).map_err(|_| SimError::BadCalibration)?;
-        let sightings: Vec<Vec<Sighting>> = input
-            .frames
-            .iter()
-            .map(|objs| {
-                objs.iter()
-                    .map(|o| Sighting {
-                        track_id: o.track_id,
-                        class: o.class,
-                        center: o.bbox.center_vec(),
-                        yaw: o.bbox.yaw,
-                    })
-                    .collect()
-            })
-            .collect();
-        let poses = ego::estimate(&sightings);
+        let poses = match setup.poses {
+            Some(p) => p,
+            None => ego::estimate(&sightings(&input.frames)),
+        };
         let gaits = gaits(&input.frames, &poses, seed);
-        let (ground, clear) = ground_and_clearance(&input.frames, &poses);
-        let world = world::build(seed, &poses, &ground, &clear, &WorldStyle::STREET);
+        let (ground, mut clear) = ground_and_clearance(
+            &input.frames,
+            &poses,
+            setup.mount_height,
+            setup.clear_sight_lines,
+        );
+        for &(x, y, r) in &setup.clear_discs {
+            clear.add_disc(x, y, r);
+        }
+        let path = setup.world_path.as_deref().unwrap_or(&poses);
+        let world = world::build(seed, path, &ground, &clear, &setup.world_style);
         let mut rng = Rng::new(&[seed, 0x5B7]);
         let (sun_az, sun_el) = (rng.range(0.0, core::f32::consts::TAU), rng.range(0.5, 1.0));
         let sun = Vec3::new(
@@ -116,16 +213,25 @@ impl KittiResim {
             sun_el.cos() * sun_az.sin(),
             sun_el.sin(),
         );
+        let tilts = setup
+            .attitudes
+            .iter()
+            .map(|&(roll, pitch)| Rotation3::from_euler_angles(roll, pitch, 0.0))
+            .collect();
         Ok(Self {
             seed,
             camera,
-            lidar: LidarModel::hdl64e(),
+            lidar: setup.lidar,
             frames: input.frames,
             gaits,
             poses,
             ground,
             world,
             sun,
+            mount_height: setup.mount_height,
+            tilts,
+            looks: setup.looks,
+            exposure: setup.exposure,
         })
     }
 
@@ -149,9 +255,35 @@ impl KittiResim {
         &self.world
     }
 
-    /// The labelled objects of frame `k`.
+    /// The LiDAR model.
+    pub fn lidar(&self) -> &LidarModel {
+        &self.lidar
+    }
+
+    /// The labelled objects of frame `k` (in the level frame at the LiDAR).
     pub fn objects(&self, k: usize) -> &[LabelledObject] {
         self.frames.get(k).map_or(&[], |v| v.as_slice())
+    }
+
+    /// The sensor's tilt in frame `k` (sensor axes → level axes); `None` when level.
+    pub fn tilt(&self, k: usize) -> Option<Rotation3<f32>> {
+        self.tilts.get(k).copied()
+    }
+
+    /// The labelled objects of frame `k` as boxes in the (tilted) sensor frame
+    /// the scan is in: [`sensor_box`] of each; [`KittiResim::objects`] when level.
+    pub fn sensor_objects(&self, k: usize) -> Vec<LabelledObject> {
+        let objects = self.objects(k);
+        match self.tilt(k) {
+            None => objects.to_vec(),
+            Some(tilt) => objects
+                .iter()
+                .map(|o| LabelledObject {
+                    bbox: sensor_box(&o.bbox, &tilt),
+                    ..*o
+                })
+                .collect(),
+        }
     }
 
     /// Frame `k`'s scene in its LiDAR frame (empty of objects past the end).
@@ -174,10 +306,16 @@ impl KittiResim {
             .iter()
             .zip(self.gaits.get(k).into_iter().flatten())
         {
-            let solids = object_solids(o.class, &o.bbox, *gait, self.seed, o.track_id);
+            let solids = match self.looks.get(&o.track_id) {
+                Some(look) if o.class == ObjectClass::Pedestrian => {
+                    walking_person(&o.bbox, *gait, look)
+                }
+                _ => object_solids(o.class, &o.bbox, *gait, self.seed, o.track_id),
+            };
             scene.push_group(Owner::Track(o.track_id), &solids);
         }
-        let reach = self.lidar.max_range;
+        // The camera sees the world out to 120 m even past a short-range LiDAR's reach.
+        let reach = self.lidar.max_range.max(CAMERA_REACH);
         for piece in &self.world.pieces {
             let d = (piece.center.xy() - Vec3::new(pose.x, pose.y, 0.0).xy()).norm();
             if d - piece.radius > reach {
@@ -207,7 +345,7 @@ impl KittiResim {
         for (x, y) in [(0.0, 0.0), (R, 0.0), (-R, 0.0), (0.0, R), (0.0, -R)] {
             fit.add(x, y, prior.0 + prior.1 * x + prior.2 * y, PRIOR_WEIGHT);
         }
-        fit.add(0.0, 0.0, -KITTI_MOUNT_HEIGHT, ROAD_WEIGHT);
+        fit.add(0.0, 0.0, -self.mount_height, ROAD_WEIGHT);
         for o in self.objects(k) {
             let c = o.bbox.center_vec();
             if c.xy().norm() <= GROUND_FIT_RANGE {
@@ -234,21 +372,57 @@ impl KittiResim {
 
     /// Simulates frame `k`: LiDAR revolution and camera image.
     pub fn render(&self, k: usize) -> SimFrame {
-        let scene = self.frame_scene(k);
-        let scan = lidar::scan(
-            &self.lidar,
-            &scene,
-            &Mount::default(),
-            &[self.seed, k as u64, 1],
-        );
-        let image = camera::render(
-            &self.camera,
-            &scene,
-            &Exposure::DAY,
-            &[self.seed, k as u64, 2],
-        );
+        self.render_scene(k, &self.frame_scene(k))
+    }
+
+    /// Simulates frame `k` from its scene ([`KittiResim::frame_scene`]), for a
+    /// caller that also looks at the scene itself.
+    pub fn render_scene(&self, k: usize, scene: &FrameScene) -> SimFrame {
+        let (mount, camera) = match self.tilt(k) {
+            None => (Mount::default(), self.camera),
+            Some(tilt) => (
+                Mount {
+                    origin: Vec3::zeros(),
+                    tilt,
+                },
+                self.camera.tilted(&tilt),
+            ),
+        };
+        let scan = lidar::scan(&self.lidar, scene, &mount, &[self.seed, k as u64, 1]);
+        let image = camera::render(&camera, scene, &self.exposure, &[self.seed, k as u64, 2]);
         SimFrame { scan, image }
     }
+}
+
+/// A level-frame box as seen in a sensor frame tilted by `tilt` (sensor axes
+/// → level axes): its centre turned into the sensor frame, its heading the
+/// tilted heading's direction in the sensor's x–y plane, its size kept (a
+/// yaw-only box, as an annotator draws one around the tilted points).
+pub fn sensor_box(level: &Box3, tilt: &Rotation3<f32>) -> Box3 {
+    let c = tilt.inverse() * level.center_vec();
+    let heading = tilt.inverse() * Vec3::new(level.yaw.cos(), level.yaw.sin(), 0.0);
+    Box3 {
+        center: [c.x, c.y, c.z],
+        yaw: heading.y.atan2(heading.x),
+        ..*level
+    }
+}
+
+/// The labels as the ego-motion estimate reads them.
+fn sightings(frames: &[Vec<LabelledObject>]) -> Vec<Vec<Sighting>> {
+    frames
+        .iter()
+        .map(|objs| {
+            objs.iter()
+                .map(|o| Sighting {
+                    track_id: o.track_id,
+                    class: o.class,
+                    center: o.bbox.center_vec(),
+                    yaw: o.bbox.yaw,
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Per frame and object, the gait: speed from the world-frame track (±3 frames), phase integrated.
@@ -309,6 +483,8 @@ fn gaits(frames: &[Vec<LabelledObject>], poses: &[Pose2], seed: u64) -> Vec<Vec<
 const LABEL_WEIGHT: f64 = 4.0;
 const ROAD_WEIGHT: f64 = 2.0;
 const PRIOR_WEIGHT: f64 = 0.5;
+/// How far the camera sees the world, metres (past a short-range LiDAR's reach).
+const CAMERA_REACH: f32 = 120.0;
 /// Labels farther than this (m) do not shape the frame's ground.
 const GROUND_FIT_RANGE: f32 = 60.0;
 /// Steepest ground the simulator draws (8 %, a steep street).
@@ -366,18 +542,21 @@ impl PlaneFit {
     }
 }
 
-/// The ground field (through object bottoms and the road under the car) and
-/// what the world must leave free (objects, sight lines to them, the road).
+/// The ground field (through object bottoms and the road under the car,
+/// `mount_height` below the LiDAR) and what the world must leave free
+/// (objects, the road, and with `sight_lines` the lines of sight to them).
 fn ground_and_clearance(
     frames: &[Vec<LabelledObject>],
     poses: &[Pose2],
+    mount_height: f32,
+    sight_lines: bool,
 ) -> (GroundField, KeepClear) {
     let mut samples = Vec::new();
     let mut clear = KeepClear::default();
     for (k, (objs, pose)) in frames.iter().zip(poses).enumerate() {
         clear.add_disc(pose.x, pose.y, 3.5);
         if k % 5 == 0 {
-            samples.push((pose.x, pose.y, -KITTI_MOUNT_HEIGHT));
+            samples.push((pose.x, pose.y, -mount_height));
         }
         for o in objs {
             let c = pose.apply(o.bbox.center_vec());
@@ -387,13 +566,13 @@ fn ground_and_clearance(
             }
             if k % 5 == 0 {
                 samples.push((c.x, c.y, c.z - 0.5 * o.bbox.h));
-                if o.bbox.center_vec().xy().norm() < 60.0 {
+                if sight_lines && o.bbox.center_vec().xy().norm() < 60.0 {
                     clear.add_segment(pose.x, pose.y, c.x, c.y);
                 }
             }
         }
     }
-    (GroundField::new(&samples, -KITTI_MOUNT_HEIGHT), clear)
+    (GroundField::new(&samples, -mount_height), clear)
 }
 
 #[cfg(test)]

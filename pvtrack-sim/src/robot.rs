@@ -15,7 +15,9 @@ use pvtrack_geometry::{Box3, Calib, Vec3};
 use crate::actors::{object_solids, walking_person, Appearance, Gait, ObjectClass};
 use crate::camera::{self, Exposure, PinholeCamera};
 use crate::lidar::{self, LidarModel, Mount, Scan};
-use crate::resim::LabelledObject;
+pub use crate::odometry::Odometry;
+use crate::odometry::OdometryNoise;
+use crate::resim::{sensor_box, LabelledObject};
 use crate::rng::{value_noise, Rng};
 use crate::robot_world::{build_world, ground_height};
 use crate::scenario::Scenario;
@@ -59,25 +61,6 @@ impl core::str::FromStr for RobotLidar {
     }
 }
 
-/// Odometry and IMU at one LiDAR frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Odometry {
-    /// Time, seconds.
-    pub time: f64,
-    /// Forward speed in the body frame, m/s.
-    pub vx: f32,
-    /// Leftward speed in the body frame, m/s.
-    pub vy: f32,
-    /// Yaw rate, rad/s.
-    pub yaw_rate: f32,
-    /// IMU roll (about +x), radians.
-    pub roll: f32,
-    /// IMU pitch (about +y, positive = nose down), radians.
-    pub pitch: f32,
-    /// World pose of the LiDAR: x, y, z (metres), yaw (radians).
-    pub pose: [f32; 4],
-}
-
 /// One LiDAR frame of a robot scene.
 #[derive(Clone, Debug)]
 pub struct RobotFrame {
@@ -118,6 +101,23 @@ pub struct RobotSim {
     jolts: Vec<(f32, f32, f32)>, // time, roll kick, pitch kick (radians)
     dropped: Vec<bool>,
     target_look: Appearance,
+    odometry_noise: Option<OdometryNoise>,
+}
+
+/// The robot camera's calibration in KITTI terms (LiDAR = sensor frame, the
+/// camera rigidly ahead of and below it, looking along +x; 640 × 480).
+pub fn camera_calib() -> Calib {
+    let (w, h) = CAMERA_SIZE;
+    let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
+    let c = CAMERA_OFFSET;
+    Calib {
+        p2: Matrix3x4::new(FOCAL, 0.0, cx, 0.0, 0.0, FOCAL, cy, 0.0, 0.0, 0.0, 1.0, 0.0),
+        r0_rect: Matrix3::identity(),
+        // Optical axes: x = −y_sensor, y = −z_sensor, z = x_sensor; t = −R·c.
+        tr_velo_to_cam: Matrix3x4::new(
+            0.0, -1.0, 0.0, c[1], 0.0, 0.0, -1.0, c[2], 1.0, 0.0, 0.0, -c[0],
+        ),
+    }
 }
 
 impl RobotSim {
@@ -208,7 +208,23 @@ impl RobotSim {
             world,
             jolts,
             dropped,
+            odometry_noise: None,
         })
+    }
+
+    /// The scene with odometry as a real robot's reports it: with `noise`'s
+    /// errors ([`crate::odometry`]), drawing nothing else, so scans, images
+    /// and labels stay the same; `None`: exact.
+    pub fn with_odometry_noise(self, noise: Option<OdometryNoise>) -> Self {
+        Self {
+            odometry_noise: noise,
+            ..self
+        }
+    }
+
+    /// The odometry errors, when the odometry is noisy.
+    pub fn odometry_noise(&self) -> Option<&OdometryNoise> {
+        self.odometry_noise.as_ref()
     }
 
     /// The scenario.
@@ -226,19 +242,9 @@ impl RobotSim {
         (self.frames as f64 * LIDAR_PERIOD / CAMERA_PERIOD) as usize
     }
 
-    /// The camera calibration in KITTI terms (LiDAR = sensor frame, camera rigidly below it).
+    /// The camera calibration in KITTI terms ([`camera_calib`]).
     pub fn calib(&self) -> Calib {
-        let (w, h) = CAMERA_SIZE;
-        let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
-        let c = CAMERA_OFFSET;
-        Calib {
-            p2: Matrix3x4::new(FOCAL, 0.0, cx, 0.0, 0.0, FOCAL, cy, 0.0, 0.0, 0.0, 1.0, 0.0),
-            r0_rect: Matrix3::identity(),
-            // Optical axes: x = −y_sensor, y = −z_sensor, z = x_sensor; t = −R·c.
-            tr_velo_to_cam: Matrix3x4::new(
-                0.0, -1.0, 0.0, c[1], 0.0, 0.0, -1.0, c[2], 1.0, 0.0, 0.0, -c[0],
-            ),
-        }
+        camera_calib()
     }
 
     fn state(&self, t: f64) -> State {
@@ -409,39 +415,42 @@ impl RobotSim {
             .people(t)
             .into_iter()
             .filter_map(|(id, b, _)| {
-                let level = level_box(&b, &to_level, sz);
-                let c = tilt.inverse() * level.center_vec();
-                let heading = tilt.inverse() * Vec3::new(level.yaw.cos(), level.yaw.sin(), 0.0);
-                let bbox = Box3 {
-                    center: [c.x, c.y, c.z],
-                    yaw: heading.y.atan2(heading.x),
-                    ..level
-                };
-                (c.xy().norm() < self.lidar.max_range).then_some(LabelledObject {
+                let bbox = sensor_box(&level_box(&b, &to_level, sz), &tilt);
+                (bbox.center_vec().xy().norm() < self.lidar.max_range).then_some(LabelledObject {
                     track_id: id,
                     class: ObjectClass::Pedestrian,
                     bbox,
                 })
             })
             .collect();
+        let odometry = match &self.odometry_noise {
+            None => self.true_odometry(t),
+            Some(noise) => noise.measure(k, t, |t| self.true_odometry(t)),
+        };
+        RobotFrame {
+            index: k,
+            scan,
+            objects,
+            odometry,
+        }
+    }
+
+    /// The true odometry and attitude at time `t`: the motion over ±50 ms.
+    fn true_odometry(&self, t: f64) -> Odometry {
+        let [sx, sy, sz, yaw] = self.sensor_pose(t);
         let (roll, pitch) = self.attitude(t);
         let (prev, next) = (self.state((t - 0.05).max(0.0)), self.state(t + 0.05));
         let span = (t + 0.05 - (t - 0.05).max(0.0)) as f32;
         let (dx, dy) = (next.robot.0 - prev.robot.0, next.robot.1 - prev.robot.1);
         let (s, c) = yaw.sin_cos();
-        RobotFrame {
-            index: k,
-            scan,
-            objects,
-            odometry: Odometry {
-                time: t,
-                vx: (c * dx + s * dy) / span,
-                vy: (-s * dx + c * dy) / span,
-                yaw_rate: pvtrack_geometry::wrap_angle(next.robot.2 - prev.robot.2) / span,
-                roll,
-                pitch,
-                pose: [sx, sy, sz, yaw],
-            },
+        Odometry {
+            time: t,
+            vx: (c * dx + s * dy) / span,
+            vy: (-s * dx + c * dy) / span,
+            yaw_rate: pvtrack_geometry::wrap_angle(next.robot.2 - prev.robot.2) / span,
+            roll,
+            pitch,
+            pose: [sx, sy, sz, yaw],
         }
     }
 

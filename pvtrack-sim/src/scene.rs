@@ -211,6 +211,38 @@ impl FrameScene {
     }
 }
 
+impl FrameScene {
+    /// The share of `owner`'s solids that a ray from `origin` reaches first:
+    /// one ray at each primitive's centre (a person has about twenty), a hit
+    /// on any of `owner`'s surfaces counting as seen. 0 when `owner` has no
+    /// solids or every ray is blocked (another object, the world, the ground).
+    pub fn visible_share(&self, origin: Vec3, owner: Owner) -> f32 {
+        let all: Vec<u32> = (0..self.groups.len() as u32).collect();
+        let (mut seen, mut total) = (0usize, 0usize);
+        for group in self.groups.iter().filter(|g| g.owner == owner) {
+            for i in group.primitives.clone() {
+                let target = self.spheres[i].0 - origin;
+                let distance = target.norm();
+                if !(distance > 1e-3) {
+                    continue;
+                }
+                total += 1;
+                let ray = Ray {
+                    origin,
+                    dir: target / distance,
+                };
+                let hit = self.cast(&ray, &all, distance + 0.5);
+                seen += usize::from(hit.is_some_and(|h| h.owner == owner));
+            }
+        }
+        if total == 0 {
+            0.0
+        } else {
+            seen as f32 / total as f32
+        }
+    }
+}
+
 /// True when the ray passes within `radius` of `center` before `t_max`.
 fn sphere_reached(ray: &Ray, center: Vec3, radius: f32, t_max: f32) -> bool {
     let oc = center - ray.origin;

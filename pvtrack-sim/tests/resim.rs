@@ -1,55 +1,9 @@
 //! End-to-end checks of the KITTI re-simulation on a small synthetic scene:
 //! the ego drives past a parked car while a person crosses ahead.
 
-use nalgebra::{Matrix3, Matrix3x4};
-use pvtrack_geometry::{Box3, Calib, Projection};
-use pvtrack_sim::camera::owner_mask;
+use pvtrack_geometry::{Box3, Projection};
+use pvtrack_sim::camera::{kitti_calib, owner_mask};
 use pvtrack_sim::{KittiResim, LabelledObject, ObjectClass, Owner, SceneInput};
-
-/// KITTI object frame 000000's calibration.
-fn kitti_calib() -> Calib {
-    Calib {
-        p2: Matrix3x4::new(
-            707.0493,
-            0.0,
-            604.0814,
-            45.75831,
-            0.0,
-            707.0493,
-            180.5066,
-            -0.3454157,
-            0.0,
-            0.0,
-            1.0,
-            0.004981016,
-        ),
-        r0_rect: Matrix3::new(
-            0.9999128,
-            0.01009263,
-            -0.008511932,
-            -0.01012729,
-            0.9999406,
-            -0.004037671,
-            0.008470675,
-            0.004123522,
-            0.9999556,
-        ),
-        tr_velo_to_cam: Matrix3x4::new(
-            0.006927964,
-            -0.9999722,
-            -0.002757829,
-            -0.02457729,
-            -0.001162982,
-            0.002749836,
-            -0.9999955,
-            -0.06127237,
-            0.9999753,
-            0.006931141,
-            -0.001143899,
-            -0.3321029,
-        ),
-    }
-}
 
 const PERSON: i32 = 7;
 const CAR: i32 = 3;

@@ -57,6 +57,7 @@ pub fn run_demo(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
             preview: false,
             shake_deg: None,
             shake_hz: None,
+            odometry: crate::sim_cli::RobotOdometry::Exact,
         },
         true,
     )?;

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use pvtrack_sim::RobotLidar;
 use pvtrack_std::eval::{evaluate, EvalArgs, TrackerKind, TrackletRun};
-use pvtrack_std::sim_cli::{sim_robot, SimRobotArgs};
+use pvtrack_std::sim_cli::{sim_robot, RobotOdometry, SimRobotArgs};
 
 /// Every box of every run, as numbers.
 fn boxes(runs: &[TrackletRun]) -> Vec<[f32; 4]> {
@@ -41,6 +41,7 @@ fn no_odometry_runs_as_if_the_file_were_not_there() {
         preview: false,
         shake_deg: None,
         shake_hz: None,
+        odometry: RobotOdometry::Exact,
     };
     sim_robot(&sim, false).unwrap();
     let with = baseline(&scene, false);

@@ -1,6 +1,8 @@
 //! `pvtrack sim kitti` on real KITTI tracking labels: the folder it writes,
 //! byte-identical reruns, and errors that name what was wrong.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use pvtrack_geometry::Projection;
@@ -25,23 +27,6 @@ fn args(labels: &Path, scene: u32, frames: &str, out: &Path) -> SimKittiArgs {
     }
 }
 
-fn files(root: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for e in std::fs::read_dir(&dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.push(p.strip_prefix(root).unwrap().to_path_buf());
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 #[test]
 fn writes_a_kitti_tracking_folder_and_reruns_byte_identically() {
     let Some(labels) = tracking() else { return };
@@ -50,7 +35,7 @@ fn writes_a_kitti_tracking_folder_and_reruns_byte_identically() {
     let report = sim_kitti(&args(&labels, 17, "10-11", &a), false).unwrap();
     assert_eq!(report.frames, 2);
     sim_kitti(&args(&labels, 17, "10-11", &b), false).unwrap();
-    let listed = files(&a);
+    let listed = common::same_files(&a, &b);
     let expect: Vec<PathBuf> = [
         "calib/0017.txt",
         "image_02/0017/000010.png",
@@ -63,14 +48,6 @@ fn writes_a_kitti_tracking_folder_and_reruns_byte_identically() {
     .map(PathBuf::from)
     .collect();
     assert_eq!(listed, expect);
-    assert_eq!(files(&b), expect);
-    for f in &listed {
-        let (x, y) = (
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-        );
-        assert!(x == y, "{} differs between identical runs", f.display());
-    }
     assert!(!tmp.path().join("a.partial").exists());
 
     // The folder reads back with the KITTI readers, and holds only the range's labels.

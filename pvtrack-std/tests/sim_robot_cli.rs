@@ -1,12 +1,14 @@
 //! `pvtrack sim robot`: the folder it writes, byte-identical reruns, and
 //! refusing an unknown scenario or a wild shake before touching the output.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use pvtrack_sim::RobotLidar;
 use pvtrack_std::camera::ImageFolder;
 use pvtrack_std::kitti::TrackingDir;
-use pvtrack_std::sim_cli::{sim_robot, SimRobotArgs};
+use pvtrack_std::sim_cli::{sim_robot, RobotOdometry, SimRobotArgs};
 use pvtrack_std::sync::pair_nearest;
 
 fn args(scenario: &str, out: &Path) -> SimRobotArgs {
@@ -19,24 +21,8 @@ fn args(scenario: &str, out: &Path) -> SimRobotArgs {
         preview: false,
         shake_deg: None,
         shake_hz: None,
+        odometry: RobotOdometry::Exact,
     }
-}
-
-fn files(root: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for e in std::fs::read_dir(&dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.push(p.strip_prefix(root).unwrap().to_path_buf());
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 #[test]
@@ -45,15 +31,7 @@ fn writes_kitti_layout_with_odometry_and_30hz_camera_identically_twice() {
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     sim_robot(&args("corridor", &a), false).unwrap();
     sim_robot(&args("corridor", &b), false).unwrap();
-    let listed = files(&a);
-    assert_eq!(listed, files(&b));
-    for f in &listed {
-        assert!(
-            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
-            "{} differs",
-            f.display()
-        );
-    }
+    let listed = common::same_files(&a, &b);
     for needed in [
         "calib/0000.txt",
         "label_02/0000.txt",
@@ -153,4 +131,44 @@ fn a_harsher_shake_changes_only_the_attitude_and_a_wild_one_is_refused() {
     let err = sim_robot(&wild, false).unwrap_err();
     assert!(err.to_string().contains("shake_deg"), "{err}");
     assert!(!out.exists() && !tmp.path().join("wild.partial").exists());
+}
+
+#[test]
+fn noisy_odometry_changes_the_readings_only_and_writes_its_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (exact, noisy) = (tmp.path().join("exact"), tmp.path().join("noisy"));
+    sim_robot(&args("corridor", &exact), false).unwrap();
+    let asked = SimRobotArgs {
+        odometry: RobotOdometry::Noisy,
+        ..args("corridor", &noisy)
+    };
+    sim_robot(&asked, false).unwrap();
+    let read = |root: &Path, f: &str| std::fs::read(root.join(f)).unwrap();
+    for same in [
+        "velodyne/0000/000000.bin",
+        "label_02/0000.txt",
+        "image_02/0000/000000.png",
+    ] {
+        assert!(read(&exact, same) == read(&noisy, same), "{same} differs");
+    }
+    // Frame, time and drop columns and the true pose stay; the readings (3–7) change.
+    let rows = |root: &Path| -> Vec<Vec<String>> {
+        String::from_utf8(read(root, "odometry/0000.txt"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| l.split_whitespace().map(String::from).collect())
+            .collect()
+    };
+    let (e, n) = (rows(&exact), rows(&noisy));
+    assert_eq!(e.len(), n.len());
+    for (a, b) in e.iter().zip(&n) {
+        assert_eq!((&a[..3], &a[8..]), (&b[..3], &b[8..]));
+        assert_ne!(&a[3..8], &b[3..8]);
+    }
+    let about = String::from_utf8(read(&noisy, "scenario.txt")).unwrap();
+    assert!(about.contains("odometry = noisy\n"), "{about}");
+    assert!(about.contains("odometry_latency_s = "), "{about}");
+    let plain = String::from_utf8(read(&exact, "scenario.txt")).unwrap();
+    assert!(!plain.contains("odometry"), "{plain}");
 }

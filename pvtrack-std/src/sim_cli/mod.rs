@@ -1,6 +1,8 @@
 //! `pvtrack sim kitti`: re-senses real KITTI tracking labels with the
 //! simulator and writes a KITTI tracking folder (`velodyne/`, `image_02/`,
-//! `calib/`, `label_02/`), optionally with one preview picture per scene.
+//! `calib/`, `label_02/`), optionally with one preview picture per scene;
+//! `pvtrack sim robot` and `pvtrack sim street` ([`robot`], [`street`]) write
+//! generated scenes in the same layout.
 //!
 //! Output is built in `<out>.partial` and renamed to `<out>` only when every
 //! scene is complete, so a folder named `<out>` is never half-written.
@@ -23,8 +25,10 @@ use crate::kitti::{
 use crate::picture::{depth_colour, draw_dot, draw_projected_box, Bev};
 
 mod robot;
+mod street;
 
-pub use robot::{sim_robot, SimRobotArgs};
+pub use robot::{sim_robot, RobotOdometry, SimRobotArgs};
+pub use street::{sim_street, SimStreetArgs};
 
 /// Arguments of `pvtrack sim`.
 #[derive(Clone, Debug, clap::Args)]
@@ -41,6 +45,8 @@ pub enum SimTarget {
     Kitti(SimKittiArgs),
     /// A quadruped robot following a walking person, in a named scenario.
     Robot(SimRobotArgs),
+    /// Procedural street scenes: crowds, groups, crossers, traffic, from a car or a robot.
+    Street(SimStreetArgs),
 }
 
 /// An inclusive frame range written `A-B` (or a single frame `A`).
@@ -119,6 +125,8 @@ pub enum SimCliError {
     },
     /// The robot scene cannot be made (unknown scenario, bad frame count).
     Robot(SimError),
+    /// The street scenes cannot be made (an option out of range, named).
+    Street(SimError),
     /// The frame range selects no labelled frame of a scene.
     NoFrames {
         /// The scene.
@@ -133,7 +141,7 @@ impl fmt::Display for SimCliError {
         match self {
             Self::Kitti(e) => write!(f, "{e}"),
             Self::Sim { scene, source } => write!(f, "scene {scene:04}: {source}"),
-            Self::Robot(e) => write!(f, "{e}"),
+            Self::Robot(e) | Self::Street(e) => write!(f, "{e}"),
             Self::OutputNotEmpty(p) => {
                 write!(f, "output folder {} exists and is not empty", p.display())
             }
@@ -153,7 +161,7 @@ impl std::error::Error for SimCliError {
         match self {
             Self::Kitti(e) => Some(e),
             Self::Sim { source, .. } => Some(source),
-            Self::Robot(e) => Some(e),
+            Self::Robot(e) | Self::Street(e) => Some(e),
             Self::Io { source, .. } => Some(source),
             _ => None,
         }
@@ -183,17 +191,12 @@ pub fn run_sim(args: &SimArgs) -> Result<(), Box<dyn std::error::Error>> {
         SimTarget::Kitti(a) => {
             let started = std::time::Instant::now();
             let report = sim_kitti(a, true)?;
-            let secs = started.elapsed().as_secs_f64();
-            println!(
-                "{} frames, {} points into {} in {secs:.1} s ({:.2} frames/s)",
-                report.frames,
-                report.points,
-                a.out.display(),
-                report.frames as f64 / secs.max(1e-9)
-            );
-            for p in &report.previews {
-                println!("preview: {}", p.display());
-            }
+            print_rate(&report, &a.out, started);
+        }
+        SimTarget::Street(a) => {
+            let started = std::time::Instant::now();
+            let report = sim_street(a, true)?;
+            print_rate(&report, &a.out, started);
         }
         SimTarget::Robot(a) => {
             let report = sim_robot(a, true)?;
@@ -209,6 +212,21 @@ pub fn run_sim(args: &SimArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// Prints what a run wrote and how fast, and its previews.
+fn print_rate(report: &SimReport, out: &Path, started: std::time::Instant) {
+    let secs = started.elapsed().as_secs_f64();
+    println!(
+        "{} frames, {} points into {} in {secs:.1} s ({:.2} frames/s)",
+        report.frames,
+        report.points,
+        out.display(),
+        report.frames as f64 / secs.max(1e-9)
+    );
+    for p in &report.previews {
+        println!("preview: {}", p.display());
+    }
 }
 
 /// The simulator's class for a KITTI category (`None`: nothing solid to draw).

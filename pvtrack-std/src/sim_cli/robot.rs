@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use pvtrack_sim::robot::{Odometry, CAMERA_PERIOD, LIDAR_PERIOD, TARGET_ID};
-use pvtrack_sim::{RobotLidar, RobotSim, Scenario};
+use pvtrack_sim::{OdometryNoise, RobotLidar, RobotSim, Scenario};
 use rayon::prelude::*;
 
 use super::{
@@ -44,6 +44,19 @@ pub struct SimRobotArgs {
     /// The trot shake's frequency instead of the scenario's, Hz (above 0, at most 10).
     #[arg(long)]
     pub shake_hz: Option<f32>,
+    /// Odometry written: exact, or noisy (the speed-scale, gyro-bias, tilt and latency errors
+    /// of a real robot's, drawn from the seed and written into scenario.txt).
+    #[arg(long, value_enum, default_value = "exact")]
+    pub odometry: RobotOdometry,
+}
+
+/// The odometry `pvtrack sim robot` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RobotOdometry {
+    /// The true motion and attitude.
+    Exact,
+    /// With a real robot's errors ([`pvtrack_sim::odometry`]).
+    Noisy,
 }
 
 /// The robot scene's only sequence number in the KITTI layout.
@@ -62,7 +75,8 @@ const ODOMETRY_HEADER: &str = "\
 # frame time_s dropped vx_mps vy_mps yaw_rate_rps roll_rad pitch_rad x_m y_m z_m yaw_rad
 ";
 
-fn odometry_line(k: usize, dropped: bool, o: &Odometry) -> String {
+/// One line of an odometry log (the columns [`ODOMETRY_HEADER`] names).
+pub(super) fn odometry_line(k: usize, dropped: bool, o: &Odometry) -> String {
     let [x, y, z, yaw] = o.pose;
     format!(
         "{k} {:.4} {} {:.4} {:.4} {:.4} {:.5} {:.5} {x:.4} {y:.4} {z:.4} {yaw:.5}\n",
@@ -78,8 +92,10 @@ pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCl
     let scenario = Scenario::named(&args.scenario)
         .and_then(|s| s.with_shake(args.shake_deg, args.shake_hz))
         .map_err(SimCliError::Robot)?;
-    let sim =
-        RobotSim::new(scenario, args.lidar, args.frames, args.seed).map_err(SimCliError::Robot)?;
+    let noise = (args.odometry == RobotOdometry::Noisy).then(|| OdometryNoise::draw(args.seed));
+    let sim = RobotSim::new(scenario, args.lidar, args.frames, args.seed)
+        .map_err(SimCliError::Robot)?
+        .with_odometry_noise(noise);
     refuse_occupied(&args.out)?;
     let partial = start_partial(&args.out)?;
     let out = TrackingDir::new(&partial);
@@ -143,7 +159,7 @@ pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCl
     write_label_02(&out.label_path(ROBOT_SCENE), &labels)?;
     write_text(&out.odometry_path(ROBOT_SCENE), &odometry)?;
     let dropped = frames.iter().filter(|f| f.scan.is_none()).count();
-    let about = format!(
+    let mut about = format!(
         "{}lidar = {:?}\nseed = {}\nlidar_frames = {}\ncamera_frames = {cameras}\n\
          lidar_period_s = {LIDAR_PERIOD}\ncamera_period_s = {CAMERA_PERIOD:.6}\ndropped_frames = {dropped}\n",
         sim.scenario().describe(),
@@ -151,6 +167,11 @@ pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCl
         args.seed,
         args.frames,
     );
+    // Exact odometry writes nothing more, so folders made before the option stay as they were.
+    if let Some(noise) = sim.odometry_noise() {
+        about.push_str("odometry = noisy\n");
+        about.push_str(&noise.describe());
+    }
     write_text(&partial.join("scenario.txt"), &about)?;
     let mut report = SimReport {
         frames: args.frames,
@@ -175,7 +196,8 @@ pub fn sim_robot(args: &SimRobotArgs, progress: bool) -> Result<SimReport, SimCl
     Ok(report)
 }
 
-fn write_text(path: &Path, text: &str) -> Result<(), SimCliError> {
+/// Writes a text file, creating its folder.
+pub(super) fn write_text(path: &Path, text: &str) -> Result<(), SimCliError> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(io_error(dir))?;
     }
