@@ -24,8 +24,8 @@ use crate::kitti::{
 /// per scene from (seed, scene) and written into `scenario/SSSS.txt`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct SimStreetArgs {
-    /// Scenes to generate, e.g. `0-49`.
-    #[arg(long)]
+    /// Scenes to generate, e.g. `0-49` (each its own draw of every parameter).
+    #[arg(long, default_value = "0")]
     pub scenes: SceneList,
     /// Seed of everything random.
     #[arg(long, default_value_t = 0)]
