@@ -14,6 +14,50 @@
 //! scene ([`StreetParams::draw`]), each from its own stream, so fixing one
 //! (say the LiDAR) leaves the others as they were. [`StreetParams::describe`]
 //! writes them all.
+//!
+//! # What a drawn scene contains
+//!
+//! Figures are the ranges [`StreetParams::draw`] draws from when the caller
+//! fixes nothing; lengths in metres, speeds in m/s, angles in degrees, 10 Hz.
+//!
+//! - **Platform**: a car (4 scenes in 5) in its lane, standing, cruising at
+//!   3–15, accelerating, braking (to a stop or not) or stopping and going,
+//!   sometimes changing lanes; it leans in turns and dips when braking
+//!   (tenths of a degree). Or a robot on the sidewalk at 0.3–1.5 with a
+//!   1–4° trot shake at 1.8–3 Hz. The drive is smooth (10 ms kinematics).
+//! - **Sensors**: any [`LidarKind`] (a car favours the HDL-64E and Pandar64,
+//!   a robot the 16-beam ones and the QT64) at 1.5–2.0 m (7 cars in 10) or
+//!   0.4–1.2 m on a car, 0.4–1.0 m on a robot; any [`CameraKind`] (a car
+//!   mostly KITTI's or PandaSet's, a robot mostly its own), rigid to the
+//!   LiDAR and tilting with it.
+//! - **Odometry**: none for a car (as KITTI: the tracker gets no ego motion),
+//!   noisy for a robot ([`crate::odometry`]: scale, gyro bias, tilt bias,
+//!   10–50 ms latency); either can be asked for.
+//! - **Road**: straight, one long curve, or a bend of 40–90°; 1–2 lanes each
+//!   way of 3–3.6, parking strips of 2.2 (3 scenes in 5), sidewalks of 2.5–5.
+//!   The roadside (buildings, trees, poles, walls, clutter) is *not* kept out
+//!   of the sight lines, so trees and poles hide people.
+//! - **People**: 5–40. Groups of 2–4 side by side (0.55–1.05 apart, 3 in 10
+//!   standing and facing each other), walkers at 1.3 ± 0.3 that may stop,
+//!   drift, turn back or cross, joggers at 2.2–3, people standing, crossers
+//!   who wait at the curb and cross 5–30 ahead of the platform, and 1–3
+//!   passers (scenes of 6 or more) who walk through the sight line to
+//!   someone 5–25 away. Heights 1.72 ± 0.08 (6 in 100 children, 1.1–1.45).
+//!   Nobody walks through anybody or the platform (0.7 between centres).
+//! - **Look-alikes**: in 3 scenes in 5, 15–60 % of the people wear one of
+//!   1–3 uniforms (near copies of one draw of clothes).
+//! - **Vehicles**: 0–12 parked cars and vans (with a parking strip), 0–6
+//!   driving at 4–14 in either direction, 0–2 cyclists at 3–6.5.
+//!
+//! # Labels and frames
+//!
+//! The world is the road's frame (s = 0 at the origin, heading +x). Scans
+//! are in the sensor frame, which tilts with the platform; labels
+//! ([`StreetSim::labels`]) are yaw-only boxes in that same frame, written as
+//! KITTI tracking rows: every object inside the image, within 50 (people) or
+//! 80 (others) and the LiDAR's range, that the LiDAR sees at least part of
+//! or lost for at most [`MAX_HIDDEN_FRAMES`]; the occlusion level is
+//! measured by ray casting. Track ids: people from 0, then vehicles.
 
 pub mod layout;
 pub mod people;
