@@ -223,7 +223,7 @@ impl FrameScene {
             for i in group.primitives.clone() {
                 let target = self.spheres[i].0 - origin;
                 let distance = target.norm();
-                if !(distance > 1e-3) {
+                if distance.is_nan() || distance <= 1e-3 {
                     continue;
                 }
                 total += 1;

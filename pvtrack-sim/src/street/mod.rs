@@ -284,7 +284,7 @@ impl StreetParams {
 
         let mut r = stream(6);
         let (profile, speed) = match options.ego_speed {
-            Some(v) if v == 0.0 => (SpeedProfile::Standing, 0.0),
+            Some(0.0) => (SpeedProfile::Standing, 0.0),
             Some(v) => (SpeedProfile::Cruise, v),
             None => drive_profile(&mut r, car, duration),
         };

@@ -104,12 +104,14 @@ fn fixed_parameters_are_kept_and_written_and_the_rest_still_drawn_alike() {
 
     // Fixing the LiDAR leaves every other drawn parameter as it was.
     let drawn = StreetParams::draw(&StreetOptions::default(), 5, 4).unwrap();
-    let mut fixed = StreetOptions::default();
-    fixed.lidar = Some(if drawn.lidar == LidarKind::Rs16 {
-        LidarKind::Qt64
-    } else {
-        LidarKind::Rs16
-    });
+    let fixed = StreetOptions {
+        lidar: Some(if drawn.lidar == LidarKind::Rs16 {
+            LidarKind::Qt64
+        } else {
+            LidarKind::Rs16
+        }),
+        ..StreetOptions::default()
+    };
     let with = StreetParams::draw(&fixed, 5, 4).unwrap();
     assert_ne!(with.lidar, drawn.lidar);
     assert_eq!(

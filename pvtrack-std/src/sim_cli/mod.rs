@@ -1,7 +1,7 @@
 //! `pvtrack sim kitti`: re-senses real KITTI tracking labels with the
 //! simulator and writes a KITTI tracking folder (`velodyne/`, `image_02/`,
 //! `calib/`, `label_02/`), optionally with one preview picture per scene;
-//! `pvtrack sim robot` and `pvtrack sim street` ([`robot`], [`street`]) write
+//! `pvtrack sim robot` and `pvtrack sim street` ([`sim_robot`], [`sim_street`]) write
 //! generated scenes in the same layout.
 //!
 //! Output is built in `<out>.partial` and renamed to `<out>` only when every
