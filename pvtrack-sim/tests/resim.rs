@@ -1,16 +1,9 @@
 //! End-to-end checks of the KITTI re-simulation on a small synthetic scene:
 //! the ego drives past a parked car while a person crosses ahead.
 
-use pvtrack_geometry::{Box3, Calib, Projection};
-use pvtrack_sim::camera::owner_mask;
+use pvtrack_geometry::{Box3, Projection};
+use pvtrack_sim::camera::{kitti_calib, owner_mask};
 use pvtrack_sim::{KittiResim, LabelledObject, ObjectClass, Owner, SceneInput};
-use pvtrack_testkit::kitti::OBJECT_000000;
-
-/// KITTI object frame 000000's calibration.
-fn kitti_calib() -> Calib {
-    let c = OBJECT_000000;
-    Calib::from_rows(&c.p2, &c.r0_rect, &c.tr_velo_to_cam)
-}
 
 const PERSON: i32 = 7;
 const CAR: i32 = 3;

@@ -5,7 +5,8 @@
 //! - [`kitti`]: a real KITTI calibration, as numbers;
 //! - [`rng`]: a seeded generator ([`SplitMix64`](rng::SplitMix64), `pvtrack-nn`'s);
 //! - [`link_noise`]: a noisy channel for robot-link frames;
-//! - [`cli`]: running a program under test and checking how it ended.
+//! - [`cli`]: running a program under test and checking how it ended;
+//! - [`folders`]: the files of an output folder, and two folders compared byte for byte.
 //!
 //! Seeded weights are `pvtrack_tracker::network::random_init` written by
 //! `pvtrack_std::model::seeded_model` (the app makes them too, when no model file is given).
@@ -16,6 +17,7 @@
 
 pub mod cli;
 pub mod data;
+pub mod folders;
 pub mod kitti;
 pub mod link_noise;
 pub mod rng;

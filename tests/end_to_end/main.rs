@@ -23,3 +23,4 @@ mod sim_calibration;
 mod sim_ego;
 mod sim_kitti_cli;
 mod sim_robot_cli;
+mod sim_street_cli;
