@@ -18,5 +18,6 @@ pub mod quantize;
 pub mod replay;
 pub mod show_frame;
 pub mod sim_cli;
+pub mod start;
 pub mod sync;
 pub mod train_cli;

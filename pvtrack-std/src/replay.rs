@@ -8,14 +8,14 @@
 use std::io::Write as _;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
-use std::str::FromStr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use pvtrack_geometry::{Box3, Calib, Point};
+use pvtrack_geometry::{Calib, Point};
 use pvtrack_tracker::baseline::{BaselineConfig, BaselineTracker};
+use pvtrack_tracker::latch::Seeking;
 use pvtrack_tracker::link::{FrameDecoder, Message};
 use pvtrack_tracker::pvtrack::{PvStorage, PvTracker, PvTrackerConfig};
 use pvtrack_tracker::reporter::TargetReporter;
@@ -29,42 +29,17 @@ use crate::lidar::{Decoder, LidarError, LidarModel};
 use crate::link::serial::{link_over, open_serial, pty_pair, StdSerialLink};
 use crate::link::LinkSpec;
 use crate::model::ModelFile;
+use crate::start::{Init, Starter};
 use crate::sync::{Pairing, Synchronizer};
-
-/// The initial box, written `x,y,z,w,l,h,yaw` (LiDAR frame, metres, radians).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct InitBox(pub Box3);
-
-impl FromStr for InitBox {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, String> {
-        let v: Vec<f32> = s
-            .split(',')
-            .map(|t| {
-                t.trim()
-                    .parse::<f32>()
-                    .map_err(|_| format!("--init {s:?}: {t:?} is not a number"))
-            })
-            .collect::<Result<_, _>>()?;
-        let [x, y, z, w, l, h, yaw] = v[..] else {
-            return Err(format!(
-                "--init {s:?}: expected 7 numbers x,y,z,w,l,h,yaw, found {}",
-                v.len()
-            ));
-        };
-        let b = Box3::new([x, y, z], w, l, h, yaw);
-        b.validate().map_err(|e| format!("--init {s:?}: {e}"))?;
-        Ok(Self(b))
-    }
-}
 
 /// What both commands share: the target, the tracker, the camera, the link.
 #[derive(Clone, Debug, clap::Args)]
 pub struct TrackArgs {
-    /// The person's box in the first scan: `x,y,z,w,l,h,yaw` (LiDAR frame).
+    /// The person's box in the first scan, `x,y,z,w,l,h,yaw` (LiDAR frame), or `ahead`,
+    /// `ahead:RANGE_M` or `ahead:RANGE_M:BEARING_DEG` (5 m and 0° unless given): the person
+    /// nearest that bearing within that range, looked for scan after scan until found.
     #[arg(long, allow_hyphen_values = true)]
-    pub init: InitBox,
+    pub init: Init,
     /// A PVTrack weights container; without it the classical baseline tracks.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -81,7 +56,8 @@ pub struct TrackArgs {
     /// Largest scan–frame time difference that still pairs them, milliseconds.
     #[arg(long, default_value_t = 20.0)]
     pub sync_tolerance_ms: f64,
-    /// Write one CSV line per scan (time, state, confidence, box) to this file.
+    /// Write one CSV line per scan (time, state, confidence, box) to this file; while
+    /// `--init ahead` looks for the person, the state is `Seeking` and the box fields empty.
     #[arg(long)]
     pub results: Option<PathBuf>,
 }
@@ -147,8 +123,11 @@ pub struct LiveArgs {
 /// What a run did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TrackSummary {
-    /// Scans tracked (the first one initialises).
+    /// Scans tracked (the first one initialises), the scans looked at for the person first
+    /// not counted.
     pub scans: usize,
+    /// Scans looked at for the person before they were found (`--init ahead`).
+    pub seeking: usize,
     /// Scans per state.
     pub tracking: usize,
     /// See `tracking`.
@@ -319,6 +298,7 @@ pub fn track_scans(
     };
 
     let mut summary = TrackSummary::default();
+    let mut starter = Starter::new(&args.init);
     let mut reporter = TargetReporter::new();
     let mut tracker_time = Duration::ZERO;
     for scan in scans {
@@ -352,7 +332,19 @@ pub fn track_scans(
         };
         let start = Instant::now();
         let out = if summary.scans == 0 {
-            tracker.start(&frame, args.init.0)?
+            match starter.box_in(&points) {
+                Ok(b) => tracker.start(&frame, b)?,
+                Err(e @ Seeking::GaveUp { .. }) => return Err(e.into()),
+                Err(looking) => {
+                    bar.suspend(|| println!("{looking}"));
+                    if let Some(f) = &mut results {
+                        writeln!(f, "{},{t:.6},Seeking,0.0000,,,,,,,", summary.seeking)?;
+                    }
+                    summary.seeking += 1;
+                    bar.inc(1);
+                    continue;
+                }
+            }
         } else {
             tracker.update(&frame, None)
         };
@@ -372,7 +364,7 @@ pub fn track_scans(
             writeln!(
                 f,
                 "{},{t:.6},{:?},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.3},{:.4}",
-                summary.scans - 1,
+                summary.seeking + summary.scans - 1,
                 out.state,
                 out.confidence,
                 b.center[0],
@@ -386,12 +378,26 @@ pub fn track_scans(
         }
         bar.inc(1);
     }
+    if summary.scans == 0 && summary.seeking > 0 {
+        if let Starter::Ahead(seek, _) = &starter {
+            return Err(format!(
+                "the scans ended after {} while looking for the person (within {:.1} m, bearing {:.0}°)",
+                summary.seeking,
+                seek.aim().range_m(),
+                seek.aim().bearing_rad().to_degrees()
+            )
+            .into());
+        }
+    }
     summary.received = link.and_then(RobotLink::finish);
     summary.tracker_seconds = tracker_time.as_secs_f64();
     Ok(summary)
 }
 
 fn print_summary(s: &TrackSummary) {
+    if s.seeking > 0 {
+        println!("looked for the person for {} scans, then tracked", s.seeking);
+    }
     println!(
         "{} scans: {} tracking, {} compensating, {} lost; camera paired {} / unpaired {}",
         s.scans, s.tracking, s.compensating, s.lost, s.paired, s.unpaired

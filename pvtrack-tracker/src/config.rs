@@ -147,3 +147,64 @@ pub const MAX_PERSON_SPEED: f32 = 3.0;
 /// Below this speed a person's heading is not taken from their motion (standing, shuffling),
 /// metres per second.
 pub const MIN_WALKING_SPEED: f32 = 0.4;
+
+// ---- Latching on the person to follow (crate::latch) ----
+
+/// Most above-ground points [`crate::latch::Latch`] keeps from the corridor it searches; with
+/// more, it keeps every k-th (the least k that fits), in scan order.
+pub const LATCH_POINTS: usize = 2048;
+/// Nearest a person's centre may stand to the LiDAR to be latched on, metres (nearer, the mast
+/// and the robot's own body).
+pub const LATCH_MIN_RANGE: f32 = 0.5;
+/// Farthest range an aim may name, metres.
+pub const LATCH_MAX_RANGE: f32 = 60.0;
+/// A person's centre may stand this far past the aimed range and still be in range, metres.
+pub const LATCH_RANGE_SLACK: f32 = 0.5;
+/// Persons up to this far past the aimed range (and its slack) are seen and answered as too
+/// far; past it, nothing is looked at, metres.
+pub const LATCH_LOOK_BEYOND: f32 = 5.0;
+/// Farthest a person's centre may stand from the aimed bearing's ray (across it), metres.
+pub const LATCH_HALF_WIDTH: f32 = 1.0;
+/// The corridor's points are gathered this much wider than [`LATCH_HALF_WIDTH`] on each side,
+/// so that something straddling its edge is measured whole, metres.
+pub const LATCH_MARGIN: f32 = 1.0;
+/// Least edge of the ground grid's cells, metres: the lowest return of a cell is its ground.
+pub const LATCH_GROUND_CELL: f32 = 0.5;
+/// Ground grid cells along the aimed ray; for a corridor longer than this many
+/// [`LATCH_GROUND_CELL`]s the cells grow.
+pub const LATCH_GROUND_ALONG: usize = 128;
+/// Ground grid cells across the aimed ray (covering `2 · (LATCH_HALF_WIDTH + LATCH_MARGIN)`).
+pub const LATCH_GROUND_ACROSS: usize = 8;
+/// A cell's ground is at most this much above the lowest ground of its eight neighbours
+/// (a cell that only holds a body, a trunk or a wall's foot), metres.
+pub const LATCH_GROUND_STEP: f32 = 0.3;
+/// Two above-ground returns closer than this horizontally (and [`LATCH_LINK_HEIGHT`]
+/// vertically) belong to one thing, metres: less than the gap between two people side by
+/// side.
+pub const LATCH_LINK: f32 = 0.15;
+/// See [`LATCH_LINK`]: the vertical reach of a link, more than a LiDAR's ring spacing on a
+/// person at the ranges it latches on, less than the clearance over a head to a ceiling, metres.
+pub const LATCH_LINK_HEIGHT: f32 = 0.5;
+/// Things of fewer returns are noise: neither a person nor an answer of what was found.
+pub const LATCH_MIN_THING_POINTS: usize = 5;
+/// Two persons whose offsets from the aimed ray differ by less than this are equally near the
+/// bearing, metres.
+pub const LATCH_TIE: f32 = 0.25;
+/// Of two persons equally near the bearing, the nearer is latched on when the other stands at
+/// least this much farther (behind them), metres; otherwise the aim is ambiguous.
+pub const LATCH_DEPTH_GAP: f32 = 1.0;
+/// Persons in the corridor remembered while a scan is searched (nearest the bearing kept).
+pub const LATCH_CANDIDATES: usize = 8;
+/// Width, length and height of a typical person's box, metres: the box answered for a latched
+/// person has this footprint (one side's returns do not show the person's), and this height
+/// when the LiDAR's band of elevations passes under their head. The mean of the 5,382
+/// pedestrian labels of KITTI tracking scenes 0–18 (`data/kitti/tracking`).
+pub const LATCH_BOX_SIZE: (f32, f32, f32) = (0.66, 0.87, 1.78);
+/// A person's top this close under the top of the LiDAR's band at their range was cut by the
+/// band: their height is not seen, metres.
+pub const LATCH_BAND_TOP_MARGIN: f32 = 0.1;
+/// The answered centre lies this much farther from the LiDAR than the mean of the returns,
+/// which lie on the person's near side, metres.
+pub const LATCH_DEPTH_OFFSET: f32 = 0.1;
+/// Scans [`crate::latch::Seek`] looks for the person before it gives up (3 s at 10 Hz).
+pub const LATCH_SEEK_SCANS: u16 = 30;

@@ -8,6 +8,7 @@ pub mod config;
 mod error;
 mod frame;
 pub mod kalman;
+pub mod latch;
 pub mod link;
 pub mod metrics;
 pub mod network;

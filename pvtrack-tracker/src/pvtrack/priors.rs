@@ -70,9 +70,16 @@ impl Sight {
         libm::sqrtf(dx * dx + dy * dy) * (self.tan_high - self.tan_low)
     }
 
+    /// The height of the band's top at `center`'s horizontal range, in the frame of the
+    /// points (the LiDAR at z = 0), metres; infinite when unbounded.
+    pub(crate) fn top_at(&self, center: &[f32; 3]) -> f32 {
+        let (dx, dy) = (center[0] - self.sensor[0], center[1] - self.sensor[1]);
+        libm::sqrtf(dx * dx + dy * dy) * self.tan_high
+    }
+
     /// The least height a full scan of a person at `center` shows: a person's least height,
     /// or [`PRIOR_VISIBLE_SHARE`] of the band there where that is less.
-    fn least_height(&self, center: &[f32; 3]) -> f32 {
+    pub(crate) fn least_height(&self, center: &[f32; 3]) -> f32 {
         let visible = PRIOR_VISIBLE_SHARE * self.visible_height(center);
         // NaN (a band of infinite tangents at zero range) limits nothing.
         if visible < PRIOR_HEIGHT.0 {
