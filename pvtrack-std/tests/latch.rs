@@ -1,5 +1,5 @@
 //! Latching on the person to follow ([`pvtrack_tracker::latch`]) on scenes nobody tuned it on:
-//! the simulated robot scenes of every scenario (seeds 21–23), started "ahead" at the first
+//! the simulated robot scenes of every scenario (seeds 21–25), started "ahead" at the first
 //! scan, and the real PandaSet scenes, pointed at each labelled pedestrian.
 
 use pvtrack_geometry::{Box3, Point};
@@ -7,11 +7,14 @@ use pvtrack_sim::robot::TARGET_ID;
 use pvtrack_sim::{RobotLidar, RobotSim, Scenario, SCENARIOS};
 use pvtrack_std::data_dir::require;
 use pvtrack_std::kitti::{read_calib, Category, Rectification, TrackingDir};
-use pvtrack_tracker::config::PRIOR_FULL_SCAN_POINTS;
+use pvtrack_std::lidar::scan::Scan;
+use pvtrack_std::lidar::{LidarPoint, ReturnType};
+use pvtrack_std::replay::{track_scans, TrackArgs};
+use pvtrack_tracker::config::{LATCH_SEEK_SCANS, PRIOR_FULL_SCAN_POINTS};
 use pvtrack_tracker::latch::{Aim, Latch, LatchError};
 
 /// Seeds no constant of the latch was chosen on.
-const SEEDS: [u64; 9] = [1, 2, 3, 4, 5, 6, 7, 8, 9];
+const SEEDS: [u64; 5] = [21, 22, 23, 24, 25];
 
 /// Whether `picked` is the person `truth[k]`: its centre nearer theirs than anyone else's, and
 /// within half a metre of it (horizontally).
@@ -124,4 +127,82 @@ fn pointed_at_a_labelled_pedestrian_in_pandaset_it_picks_that_person() {
     }
     println!("picked the pedestrian pointed at in {picked} of {pointed} cases");
     assert!(pointed > 0);
+}
+
+/// `frames` scans of a robot scene as a decoder would hand them to `pvtrack replay`.
+fn robot_scans(scenario: &str, seed: u64, frames: usize) -> Vec<Scan> {
+    let sim = RobotSim::new(Scenario::named(scenario).unwrap(), RobotLidar::Vlp16, frames, seed)
+        .unwrap();
+    (0..frames)
+        .filter_map(|k| sim.lidar_frame(k).scan)
+        .enumerate()
+        .map(|(k, s)| Scan {
+            stamp_ns: 1_000_000_000 + k as u64 * 100_000_000,
+            points: s
+                .points
+                .iter()
+                .map(|p| LidarPoint {
+                    x: p.x,
+                    y: p.y,
+                    z: p.z,
+                    distance: (p.x * p.x + p.y * p.y + p.z * p.z).sqrt(),
+                    intensity: (p.intensity.clamp(0.0, 1.0) * 255.0) as u8,
+                    ring: 0,
+                    azimuth_cdeg: 0,
+                    sweep_cdeg: 0,
+                    time_ns: 0,
+                    return_type: ReturnType::Strongest,
+                })
+                .collect(),
+            sweep_span_cdeg: (0, 35_999),
+        })
+        .collect()
+}
+
+fn track_args(init: &str, results: Option<std::path::PathBuf>) -> TrackArgs {
+    TrackArgs {
+        init: init.parse().unwrap(),
+        model: None,
+        link: None,
+        images: None,
+        camera_calib: None,
+        sync_tolerance_ms: 20.0,
+        results,
+    }
+}
+
+#[test]
+fn replay_with_init_ahead_starts_on_the_person_and_gives_up_when_nobody_is_there() {
+    let scans = robot_scans("open-field", 21, 12);
+    let bar = indicatif::ProgressBar::hidden();
+    let tmp = tempfile::tempdir().unwrap();
+    let csv = tmp.path().join("ahead.csv");
+    let ahead = track_scans(
+        scans.iter().cloned().map(Ok),
+        &track_args("ahead", Some(csv.clone())),
+        &bar,
+    )
+    .unwrap();
+    assert_eq!((ahead.seeking, ahead.scans), (0, scans.len()), "{ahead:?}");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(rows.lines().count(), scans.len() + 1);
+
+    // Aimed behind the robot, where nobody stands: the state says Seeking scan after scan, and
+    // the run ends with an error naming what it looked for.
+    let csv = tmp.path().join("behind.csv");
+    let behind = track_scans(
+        scans.iter().cloned().map(Ok),
+        &track_args("ahead:3:180", Some(csv.clone())),
+        &bar,
+    );
+    let err = behind.unwrap_err().to_string();
+    assert!(err.contains("while looking for the person"), "{err}");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert!(rows.lines().skip(1).all(|r| r.split(',').nth(2) == Some("Seeking")), "{rows}");
+
+    // Past the bounded number of scans, it gives up.
+    let many: Vec<Scan> = (0..LATCH_SEEK_SCANS as usize + 5).map(|k| scans[k % scans.len()].clone()).collect();
+    let gave_up = track_scans(many.into_iter().map(Ok), &track_args("ahead:3:180", None), &bar);
+    let err = gave_up.unwrap_err().to_string();
+    assert!(err.contains(&format!("no person found in {LATCH_SEEK_SCANS} scans")), "{err}");
 }

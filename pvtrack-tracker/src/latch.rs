@@ -323,7 +323,7 @@ impl Latch {
     /// The box's centre is the mean of the person's returns moved [`LATCH_DEPTH_OFFSET`]
     /// away from the LiDAR, its bottom the ground under them ([`ground_under`] over the
     /// whole scan, else the ground grid's), its height their top over that ground (within
-    /// [`PRIOR_HEIGHT`]), its footprint [`LATCH_BOX_FOOTPRINT`], its heading the line of sight.
+    /// [`PRIOR_HEIGHT`]), its footprint [`LATCH_BOX_SIZE`]'s, its heading the line of sight.
     /// Ties in the order of things (same offset) go to the thing met first in the corridor
     /// (nearest the LiDAR along the ray, then rightmost). The work is bounded by the scan's
     /// length (three passes over it) and [`LATCH_POINTS`].
@@ -1029,63 +1029,5 @@ mod tests {
         assert_eq!(seek.look(&mut latch, &empty), gave_up);
         // Once given up, it stays given up.
         assert_eq!(seek.look(&mut latch, &someone), gave_up);
-    }
-}
-
-#[cfg(test)]
-mod debug_pandaset {
-    use super::*;
-    fn read(path: &str) -> Vec<Point> {
-        let b = std::fs::read(path).unwrap();
-        b.chunks_exact(16)
-            .map(|c| {
-                let f = |i: usize| f32::from_le_bytes(c[i * 4..i * 4 + 4].try_into().unwrap());
-                Point::new(f(0), f(1), f(2), f(3))
-            })
-            .collect()
-    }
-    #[test]
-    #[ignore]
-    fn dump() {
-        let path = std::env::var("LATCH_SCAN").unwrap();
-        let xy: Vec<f32> = std::env::var("LATCH_AT").unwrap().split(',').map(|t| t.parse().unwrap()).collect();
-        let scan = read(&path);
-        let (x, y) = (xy[0], xy[1]);
-        let aim = Aim::new(std::env::var("LATCH_RANGE").map(|r| r.parse().unwrap()).unwrap_or(x.hypot(y)), y.atan2(x)).unwrap();
-        let mut latch = Box::new(Latch::new());
-        let corridor = Corridor::new(&aim);
-        let (n, stride) = latch.gather(&scan, &corridor);
-        println!("gathered {n} stride {stride}");
-        // returns near the person
-        let near: Vec<&Point> = scan.iter().filter(|p| (p.x - x).hypot(p.y - y) < 0.5).collect();
-        let mut zs: Vec<f32> = near.iter().map(|p| p.z).collect();
-        zs.sort_by(f32::total_cmp);
-        println!("{} returns within 0.5 m; z {:?}", near.len(), zs.iter().step_by((zs.len()/20).max(1)).collect::<Vec<_>>());
-        let probe = corridor.local(&Point::new(x, y, 0.0, 0.0)).unwrap();
-        let cell = corridor.ground_cell(&probe);
-        println!("ground at cell {}: {} (cell edge {})", cell, latch.ground[cell], corridor.cell);
-        for d in [-9isize, -8, -7, -1, 1, 7, 8, 9] {
-            let k = (cell as isize + d) as usize;
-            print!("{} ", latch.ground[k]);
-        }
-        println!();
-        latch.group(n, &corridor);
-        let sight = Sight::of(&scan);
-        latch.points[1..=n].sort_unstable_by(|a, b| a.intensity.total_cmp(&b.intensity));
-        let mut start = 1;
-        while start <= n {
-            let label = latch.points[start].intensity;
-            let mut end = start + 1;
-            while end <= n && latch.points[end].intensity == label { end += 1; }
-            let run = &latch.points[start..end];
-            let t = Thing::of(run);
-            if (t.mean[0] - probe.x).hypot(t.mean[1] - probe.y) < 1.5 || std::env::var("LATCH_ALL").is_ok() {
-                let g = latch.ground_under(&t, &corridor);
-                let c = judge(&t, stride, g, run, &sight, &aim);
-                println!("thing {label}: {} pts mean {:?} lo {:?} hi {:?} -> {:?}", t.count, t.mean, t.lo, t.hi, c.map(|c| c.found));
-            }
-            start = end;
-        }
-        println!("{:?}", latch.find(&scan, &aim));
     }
 }

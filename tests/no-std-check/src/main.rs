@@ -82,6 +82,20 @@ fn link_check(b: &Box3) -> f32 {
     accepted
 }
 
+/// The person nearest the bearing in a few returns, the latch's buffers in a static: pulls the
+/// "who to follow" step (`pvtrack_tracker::latch`) into the link check.
+fn latch_check(p: &Point) -> f32 {
+    use pvtrack_tracker::latch::{Aim, Latch};
+    static mut LATCH: Latch = Latch::new();
+    // SAFETY: the only reference to LATCH, taken once on this single thread.
+    let latch = unsafe { &mut *core::ptr::addr_of_mut!(LATCH) };
+    let scan = [*p, Point::new(p.x, p.y + 0.1, p.z + 0.5, 0.2)];
+    match latch.find(&scan, &Aim::AHEAD) {
+        Ok(b) => b.h,
+        Err(_) => -1.0,
+    }
+}
+
 #[panic_handler]
 fn panic(_info: &PanicInfo) -> ! {
     loop {}
@@ -95,7 +109,7 @@ pub extern "C" fn _start() -> ! {
     let local = b.to_local(&p);
     let mut ope = Ope::new();
     ope.add(local.x, local.y);
-    let s = ope.success() + nn_check(local.x) + link_check(&b);
+    let s = ope.success() + nn_check(local.x) + link_check(&b) + latch_check(&p);
     // Keep the result observable so nothing is optimised away.
     unsafe { core::ptr::write_volatile(0x2000_0000 as *mut f32, s) };
     loop {}
