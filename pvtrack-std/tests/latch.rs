@@ -10,7 +10,7 @@ use pvtrack_std::kitti::{read_calib, Category, Rectification, TrackingDir};
 use pvtrack_std::lidar::scan::Scan;
 use pvtrack_std::lidar::{LidarPoint, ReturnType};
 use pvtrack_std::replay::{track_scans, TrackArgs};
-use pvtrack_tracker::config::{LATCH_SEEK_SCANS, PRIOR_FULL_SCAN_POINTS};
+use pvtrack_tracker::config::{LATCH_SEEK_SCANS, PRIOR_FULL_SCAN_POINTS, PRIOR_HEIGHT};
 use pvtrack_tracker::latch::{Aim, Latch, LatchError};
 
 /// Seeds no constant of the latch was chosen on.
@@ -68,9 +68,9 @@ fn ahead_at_the_first_scan_picks_the_followed_person_in_the_simulated_robot_scen
     assert!(picked * 100 >= 95 * scenes, "{picked} of {scenes}");
 }
 
-/// The labelled pedestrians of a PandaSet scene's frame, as LiDAR-frame boxes, with the
-/// returns inside each.
-fn pedestrians(dir: &TrackingDir, scene: u32, frame: u32) -> (Vec<Point>, Vec<(Box3, usize)>) {
+/// The labelled pedestrians of a PandaSet scene's frame, as LiDAR-frame boxes, with how many
+/// returns lie inside each and how high those returns reach over their lowest.
+fn pedestrians(dir: &TrackingDir, scene: u32, frame: u32) -> (Vec<Point>, Vec<(Box3, usize, f32)>) {
     let calib = read_calib(&dir.calib_path(scene)).unwrap();
     let points = dir.points(scene, frame).unwrap();
     let boxes = dir
@@ -80,13 +80,20 @@ fn pedestrians(dir: &TrackingDir, scene: u32, frame: u32) -> (Vec<Point>, Vec<(B
         .filter(|l| l.frame == frame && l.label.category == Category::Pedestrian)
         .map(|l| {
             let b = l.label.to_lidar_box(&calib, Rectification::Ignore);
-            let inside = points.iter().filter(|p| b.contains(p, 1.0, 0.0)).count();
-            (b, inside)
+            let (mut n, mut lo, mut hi) = (0, f32::INFINITY, f32::NEG_INFINITY);
+            for p in points.iter().filter(|p| b.contains(p, 1.0, 0.0)) {
+                (n, lo, hi) = (n + 1, lo.min(p.z), hi.max(p.z));
+            }
+            (b, n, (hi - lo).max(0.0))
         })
         .collect();
     (points, boxes)
 }
 
+/// Pointed at each labelled pedestrian the LiDAR shows (enough returns for the human priors
+/// to bite), at their bearing and range: every one it shows whole (their returns a person's
+/// least height tall) is picked. Those whose legs are hidden (behind a parked car) are
+/// counted and printed, not asserted: one scan cannot tell their upper body from a bin.
 #[test]
 fn pointed_at_a_labelled_pedestrian_in_pandaset_it_picks_that_person() {
     let Some(root) = require("pandaset") else {
@@ -94,19 +101,16 @@ fn pointed_at_a_labelled_pedestrian_in_pandaset_it_picks_that_person() {
     };
     let dir = TrackingDir::new(&root);
     let mut latch = Box::new(Latch::new());
-    let (mut picked, mut pointed) = (0, 0);
+    let (mut whole, mut whole_picked, mut hidden, mut hidden_picked) = (0, 0, 0, 0);
     for scene in [1, 2] {
-        let frames: Vec<u32> = {
-            let mut f: Vec<u32> = dir.labels(scene).unwrap().iter().map(|l| l.frame).collect();
-            f.dedup();
-            f
-        };
+        let mut frames: Vec<u32> = dir.labels(scene).unwrap().iter().map(|l| l.frame).collect();
+        frames.sort_unstable();
+        frames.dedup();
         for frame in frames {
             let (points, people) = pedestrians(&dir, scene, frame);
-            let truth: Vec<Box3> = people.iter().map(|(b, _)| *b).collect();
-            for (k, (b, inside)) in people.iter().enumerate() {
-                // A person the LiDAR shows whole enough for the human priors to bite.
-                if *inside < PRIOR_FULL_SCAN_POINTS {
+            let truth: Vec<Box3> = people.iter().map(|(b, ..)| *b).collect();
+            for (k, &(b, inside, span)) in people.iter().enumerate() {
+                if inside < PRIOR_FULL_SCAN_POINTS {
                     continue;
                 }
                 let (x, y) = (b.center[0], b.center[1]);
@@ -115,18 +119,28 @@ fn pointed_at_a_labelled_pedestrian_in_pandaset_it_picks_that_person() {
                 };
                 let answer = latch.find(&points, &aim);
                 let ok = answer.as_ref().is_ok_and(|p| picks(p, &truth, k));
+                let shown_whole = span >= PRIOR_HEIGHT.0;
                 println!(
-                    "scene {scene} frame {frame}: pedestrian at ({x:.2}, {y:.2}), {inside} returns, {} -> {}",
+                    "scene {scene} frame {frame}: pedestrian at ({x:.2}, {y:.2}), {inside} returns \
+                     {span:.2} m tall ({}), {} -> {}",
+                    if shown_whole { "whole" } else { "legs hidden" },
                     describe(&answer),
                     if ok { "picked" } else { "MISSED" }
                 );
-                picked += usize::from(ok);
-                pointed += 1;
+                if shown_whole {
+                    (whole, whole_picked) = (whole + 1, whole_picked + usize::from(ok));
+                } else {
+                    (hidden, hidden_picked) = (hidden + 1, hidden_picked + usize::from(ok));
+                }
             }
         }
     }
-    println!("picked the pedestrian pointed at in {picked} of {pointed} cases");
-    assert!(pointed > 0);
+    println!(
+        "picked the pedestrian pointed at: {whole_picked} of {whole} shown whole, \
+         {hidden_picked} of {hidden} with their legs hidden"
+    );
+    assert!(whole > 0);
+    assert_eq!(whole_picked, whole);
 }
 
 /// `frames` scans of a robot scene as a decoder would hand them to `pvtrack replay`.

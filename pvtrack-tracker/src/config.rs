@@ -196,10 +196,18 @@ pub const LATCH_DEPTH_GAP: f32 = 1.0;
 /// Persons in the corridor remembered while a scan is searched (nearest the bearing kept).
 pub const LATCH_CANDIDATES: usize = 8;
 /// Width, length and height of a typical person's box, metres: the box answered for a latched
-/// person has this footprint (one side's returns do not show the person's), and this height
+/// person has this length (one side's returns do not show the person's depth), and this height
 /// when the LiDAR's band of elevations passes under their head. The mean of the 5,382
 /// pedestrian labels of KITTI tracking scenes 0–18 (`data/kitti/tracking`).
 pub const LATCH_BOX_SIZE: (f32, f32, f32) = (0.66, 0.87, 1.78);
+/// A latched person's box is this much wider than their returns spread across the line of
+/// sight: the margin of the KITTI pedestrian label over its cut-out's returns in
+/// `data/kitti/gt_database` (0.48 m over 0.45 m wide, 1.20 m over 1.13 m long; the mean of
+/// the two), metres.
+pub const LATCH_WIDTH_MARGIN: f32 = 0.05;
+/// Least and most width of a latched person's box, metres: a person seen edge-on, and
+/// [`LATCH_BOX_SIZE`]'s length (arms out).
+pub const LATCH_WIDTH: (f32, f32) = (0.3, LATCH_BOX_SIZE.1);
 /// A person's top this close under the top of the LiDAR's band at their range was cut by the
 /// band: their height is not seen, metres.
 pub const LATCH_BAND_TOP_MARGIN: f32 = 0.1;

@@ -183,6 +183,8 @@ struct Candidate {
     top: f32,
     /// Whether its top lies under the top of the LiDAR's band (not cut by it).
     head_seen: bool,
+    /// The extent of its returns across its line of sight, metres.
+    across: f32,
 }
 
 /// One thing's summary, from its returns (corridor frame).
@@ -323,7 +325,9 @@ impl Latch {
     /// The box's centre is the mean of the person's returns moved [`LATCH_DEPTH_OFFSET`]
     /// away from the LiDAR, its bottom the ground under them ([`ground_under`] over the
     /// whole scan, else the ground grid's), its height their top over that ground (within
-    /// [`PRIOR_HEIGHT`]), its footprint [`LATCH_BOX_SIZE`]'s, its heading the line of sight.
+    /// [`PRIOR_HEIGHT`]), its heading the line of sight, its width
+    /// their returns' spread across it plus [`LATCH_WIDTH_MARGIN`] (within [`LATCH_WIDTH`]), its
+    /// length [`LATCH_BOX_SIZE`]'s.
     /// Ties in the order of things (same offset) go to the thing met first in the corridor
     /// (nearest the LiDAR along the ray, then rightmost). The work is bounded by the scan's
     /// length (three passes over it) and [`LATCH_POINTS`].
@@ -534,9 +538,12 @@ impl Latch {
             seen.max(LATCH_BOX_SIZE.2)
         };
         let h = h.clamp(PRIOR_HEIGHT.0, PRIOR_HEIGHT.1);
+        // Facing the LiDAR or turned away (the line of sight is the box's heading), the
+        // person's width is what their returns span across it; their depth is not seen.
+        let w = (c.across + LATCH_WIDTH_MARGIN).clamp(LATCH_WIDTH.0, LATCH_WIDTH.1);
         Box3::new(
             [x, y, ground + 0.5 * h],
-            LATCH_BOX_SIZE.0,
+            w,
             LATCH_BOX_SIZE.1,
             h,
             libm::atan2f(y, x),
@@ -593,7 +600,19 @@ fn judge(
         at: [u, v],
         top: thing.hi[2],
         head_seen: thing.hi[2] < sight.top_at(&center) - LATCH_BAND_TOP_MARGIN,
+        across: across_line_of_sight(&crop[1..], line_of_sight),
     })
+}
+
+/// How wide `points` (corridor frame) spread across the line of sight at `line_of_sight`
+/// (radians from the aimed ray), metres.
+fn across_line_of_sight(points: &[Point], line_of_sight: f32) -> f32 {
+    let (sin, cos) = (libm::sinf(line_of_sight), libm::cosf(line_of_sight));
+    let (lo, hi) = points.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+        let side = -sin * p.x + cos * p.y;
+        (lo.min(side), hi.max(side))
+    });
+    (hi - lo).max(0.0)
 }
 
 /// The nearer of `best` and `c` to the aimed ray (ties: the one already held).
@@ -838,7 +857,9 @@ mod tests {
         let bottom = b.center[2] - 0.5 * b.h;
         assert!((bottom + MAST).abs() < 0.1, "{b:?}");
         assert!((b.h - 1.75).abs() < 0.3, "{b:?}");
-        assert_eq!((b.w, b.l), (LATCH_BOX_SIZE.0, LATCH_BOX_SIZE.1));
+        // 0.44 m across (the column's diameter), its depth unseen.
+        assert!((b.w - 0.44 - LATCH_WIDTH_MARGIN).abs() < 0.05, "{b:?}");
+        assert_eq!(b.l, LATCH_BOX_SIZE.1);
     }
 
     #[test]

@@ -1,22 +1,21 @@
-//! Starting "ahead" against starting on the true box, on the simulated robot scenes.
+//! Starting "ahead" against starting on the true box, on the simulated robot scenes
+//! ([`pvtrack_tracker::latch`]): a measurement, run by hand.
 //!
 //! For every scenario and each seed (21–25 unless given: nothing was tuned on them), simulates
-//! the robot scene (`pvtrack sim robot`, 100 frames, into WORK/SCENARIO-SEED unless there), then
-//! follows the person the robot follows (track 0) twice with the same tracker, as `pvtrack eval`
-//! runs a tracklet: started on their labelled box at the first scan, and started on the box
-//! [`Latch`] answers at that scan for the aim `ahead` (5 m, 0°). Prints per scene whether the
-//! latch picked them (its box nearer their centre than anyone else's, within 0.5 m) and both
-//! Successes, then the fraction picked and the mean Successes.
+//! the robot scene (`pvtrack sim robot`, 100 frames), then follows the person the robot follows
+//! (track 0) twice with the same tracker, as `pvtrack eval` runs a tracklet: started on their
+//! labelled box at the first scan, and started on the box [`Latch`] answers at that scan for
+//! the aim `ahead` (5 m, 0°). Prints per scene whether the latch picked them (its box nearer
+//! their centre than anyone else's, within 0.5 m) and both Successes, then the fraction picked
+//! and the mean Successes.
 //!
 //! The run started on the labelled box scores its first frame as the given box (IoU 1), as
 //! `pvtrack eval` does; the run started ahead scores its first frame by the latched box's own
 //! overlap, and a scene where nothing was latched scores 0 on every frame.
 //!
 //! ```text
-//! cargo run --release -p pvtrack-std --example latch_sim -- WORK [MODEL] [SEED…]
+//! LATCH_WORK=/tmp/latch cargo test -p pvtrack-std --test latch_measure -- --ignored --nocapture
 //! ```
-//! MODEL: a PVTrack weights container (default `models/pvtrack.pvw`); `baseline` runs the
-//! classical tracker instead.
 
 use std::path::{Path, PathBuf};
 
@@ -79,8 +78,7 @@ fn success_ahead(run: &TrackletRun, latched: bool) -> f32 {
     ope.success()
 }
 
-/// Whether `picked` is the person `truth[k]`: nearer their centre than anyone else's, within
-/// 0.5 m (horizontally).
+/// Whether `picked` is the person `truth[k]` (as tests/latch.rs counts it).
 fn picks(picked: &Box3, truth: &[Box3], k: usize) -> bool {
     let d = |b: &Box3| (b.center[0] - picked.center[0]).hypot(b.center[1] - picked.center[1]);
     let own = d(&truth[k]);
@@ -150,18 +148,25 @@ fn follow(
     }
 }
 
-fn main() -> Result<(), Error> {
-    let mut args = std::env::args().skip(1);
-    let work = PathBuf::from(args.next().ok_or("usage: latch_sim WORK [MODEL|baseline] [SEED…]")?);
-    let model_arg = args.next().unwrap_or_else(|| "models/pvtrack.pvw".into());
+/// The table: run with `--ignored --nocapture`; LATCH_WORK (the scenes' folder, kept between
+/// runs; a temporary one otherwise), LATCH_MODEL (`baseline` or a weights container; the
+/// shipped `models/pvtrack.pvw` otherwise), LATCH_SEEDS (default `21 22 23 24 25`).
+#[test]
+#[ignore = "a measurement: minutes on two cores"]
+fn ahead_against_the_true_box_on_every_scenario() -> Result<(), Error> {
+    let tmp = tempfile::tempdir()?;
+    let work = std::env::var_os("LATCH_WORK").map_or_else(|| tmp.path().to_path_buf(), PathBuf::from);
+    let model_arg = std::env::var("LATCH_MODEL")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw").into());
     let model = match model_arg.as_str() {
         "baseline" => None,
         path => Some(ModelFile::read(Path::new(path))?),
     };
-    let mut seeds: Vec<u64> = args.map(|s| s.parse()).collect::<Result<_, _>>()?;
-    if seeds.is_empty() {
-        seeds = (21..=25).collect();
-    }
+    let seeds: Vec<u64> = std::env::var("LATCH_SEEDS")
+        .unwrap_or_else(|_| "21 22 23 24 25".into())
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<Result<_, _>>()?;
     std::fs::create_dir_all(&work)?;
     println!("tracker: {model_arg}; aim: ahead (5 m, 0°) at the first scan");
     println!("{:>14} {:>4}  {:<7} {:>9} {:>9}  latch", "scenario", "seed", "picked", "true box", "ahead");
