@@ -396,7 +396,10 @@ pub fn track_scans(
 
 fn print_summary(s: &TrackSummary) {
     if s.seeking > 0 {
-        println!("looked for the person for {} scans, then tracked", s.seeking);
+        println!(
+            "looked for the person for {} scans, then tracked",
+            s.seeking
+        );
     }
     println!(
         "{} scans: {} tracking, {} compensating, {} lost; camera paired {} / unpaired {}",

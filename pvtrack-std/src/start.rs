@@ -38,7 +38,11 @@ fn parse_ahead(s: &str, rest: &str) -> Result<Aim, String> {
     };
     let (range, bearing_deg) = match rest.strip_prefix(':') {
         None if rest.is_empty() => (Aim::AHEAD.range_m(), 0.0),
-        None => return Err(format!("--init {s:?}: expected ahead[:RANGE_M[:BEARING_DEG]]")),
+        None => {
+            return Err(format!(
+                "--init {s:?}: expected ahead[:RANGE_M[:BEARING_DEG]]"
+            ))
+        }
         Some(tail) => match tail.split_once(':') {
             None => (number(tail)?, 0.0),
             Some((r, b)) => (number(r)?, number(b)?),
@@ -83,7 +87,9 @@ impl Starter {
     pub fn new(init: &Init) -> Self {
         match *init {
             Init::Box(b) => Self::Given(b),
-            Init::Ahead(aim) => Self::Ahead(Seek::new(aim, LATCH_SEEK_SCANS), Box::new(Latch::new())),
+            Init::Ahead(aim) => {
+                Self::Ahead(Seek::new(aim, LATCH_SEEK_SCANS), Box::new(Latch::new()))
+            }
         }
     }
 
@@ -103,7 +109,10 @@ mod tests {
     #[test]
     fn init_reads_a_box_or_ahead_with_its_range_and_bearing() {
         let b: Init = "4,0,-0.5,0.5,0.6,1.7,0".parse().unwrap();
-        assert_eq!(b, Init::Box(Box3::new([4.0, 0.0, -0.5], 0.5, 0.6, 1.7, 0.0)));
+        assert_eq!(
+            b,
+            Init::Box(Box3::new([4.0, 0.0, -0.5], 0.5, 0.6, 1.7, 0.0))
+        );
         assert_eq!("ahead".parse::<Init>(), Ok(Init::Ahead(Aim::AHEAD)));
         assert_eq!(
             "ahead:8".parse::<Init>(),
@@ -113,7 +122,15 @@ mod tests {
             "ahead:3.5:-20".parse::<Init>(),
             Ok(Init::Ahead(Aim::new(3.5, (-20f32).to_radians()).unwrap()))
         );
-        for bad in ["ahead:", "ahead:x", "ahead:0.1", "ahead:5:left", "aheadx", "ahead:5:1:2", "4,0,1"] {
+        for bad in [
+            "ahead:",
+            "ahead:x",
+            "ahead:0.1",
+            "ahead:5:left",
+            "aheadx",
+            "ahead:5:1:2",
+            "4,0,1",
+        ] {
             assert!(bad.parse::<Init>().is_err(), "{bad}");
         }
     }

@@ -145,8 +145,13 @@ fn pointed_at_a_labelled_pedestrian_in_pandaset_it_picks_that_person() {
 
 /// `frames` scans of a robot scene as a decoder would hand them to `pvtrack replay`.
 fn robot_scans(scenario: &str, seed: u64, frames: usize) -> Vec<Scan> {
-    let sim = RobotSim::new(Scenario::named(scenario).unwrap(), RobotLidar::Vlp16, frames, seed)
-        .unwrap();
+    let sim = RobotSim::new(
+        Scenario::named(scenario).unwrap(),
+        RobotLidar::Vlp16,
+        frames,
+        seed,
+    )
+    .unwrap();
     (0..frames)
         .filter_map(|k| sim.lidar_frame(k).scan)
         .enumerate()
@@ -212,11 +217,25 @@ fn replay_with_init_ahead_starts_on_the_person_and_gives_up_when_nobody_is_there
     let err = behind.unwrap_err().to_string();
     assert!(err.contains("while looking for the person"), "{err}");
     let rows = std::fs::read_to_string(&csv).unwrap();
-    assert!(rows.lines().skip(1).all(|r| r.split(',').nth(2) == Some("Seeking")), "{rows}");
+    assert!(
+        rows.lines()
+            .skip(1)
+            .all(|r| r.split(',').nth(2) == Some("Seeking")),
+        "{rows}"
+    );
 
     // Past the bounded number of scans, it gives up.
-    let many: Vec<Scan> = (0..LATCH_SEEK_SCANS as usize + 5).map(|k| scans[k % scans.len()].clone()).collect();
-    let gave_up = track_scans(many.into_iter().map(Ok), &track_args("ahead:3:180", None), &bar);
+    let many: Vec<Scan> = (0..LATCH_SEEK_SCANS as usize + 5)
+        .map(|k| scans[k % scans.len()].clone())
+        .collect();
+    let gave_up = track_scans(
+        many.into_iter().map(Ok),
+        &track_args("ahead:3:180", None),
+        &bar,
+    );
     let err = gave_up.unwrap_err().to_string();
-    assert!(err.contains(&format!("no person found in {LATCH_SEEK_SCANS} scans")), "{err}");
+    assert!(
+        err.contains(&format!("no person found in {LATCH_SEEK_SCANS} scans")),
+        "{err}"
+    );
 }

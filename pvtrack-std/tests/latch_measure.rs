@@ -47,7 +47,8 @@ impl SingleTracker for Latched<'_> {
     fn init(&mut self, frame: &Frame<'_>, _given: Box3) -> Result<(), TrackError> {
         let found = self.latch.find(frame.points, &self.aim);
         self.found = Some(found);
-        self.inner.init(frame, found.map_err(|_| TrackError::InvalidBox)?)
+        self.inner
+            .init(frame, found.map_err(|_| TrackError::InvalidBox)?)
     }
 
     fn start(&mut self, frame: &Frame<'_>, given: Box3) -> Result<TrackOutput, TrackError> {
@@ -155,7 +156,8 @@ fn follow(
 #[ignore = "a measurement: minutes on two cores"]
 fn ahead_against_the_true_box_on_every_scenario() -> Result<(), Error> {
     let tmp = tempfile::tempdir()?;
-    let work = std::env::var_os("LATCH_WORK").map_or_else(|| tmp.path().to_path_buf(), PathBuf::from);
+    let work =
+        std::env::var_os("LATCH_WORK").map_or_else(|| tmp.path().to_path_buf(), PathBuf::from);
     let model_arg = std::env::var("LATCH_MODEL")
         .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pvtrack.pvw").into());
     let model = match model_arg.as_str() {
@@ -169,7 +171,10 @@ fn ahead_against_the_true_box_on_every_scenario() -> Result<(), Error> {
         .collect::<Result<_, _>>()?;
     std::fs::create_dir_all(&work)?;
     println!("tracker: {model_arg}; aim: ahead (5 m, 0°) at the first scan");
-    println!("{:>14} {:>4}  {:<7} {:>9} {:>9}  latch", "scenario", "seed", "picked", "true box", "ahead");
+    println!(
+        "{:>14} {:>4}  {:<7} {:>9} {:>9}  latch",
+        "scenario", "seed", "picked", "true box", "ahead"
+    );
     let (mut picked, mut scenes, mut sum_true, mut sum_ahead) = (0, 0, 0.0f64, 0.0f64);
     for scenario in SCENARIOS {
         for &seed in &seeds {
@@ -198,7 +203,10 @@ fn ahead_against_the_true_box_on_every_scenario() -> Result<(), Error> {
             let s_true = score(&given).ope.success();
             let s_ahead = success_ahead(&ahead, found.is_ok());
             let what = match &found {
-                Ok(b) => format!("box at ({:.2}, {:.2}) h {:.2}", b.center[0], b.center[1], b.h),
+                Ok(b) => format!(
+                    "box at ({:.2}, {:.2}) h {:.2}",
+                    b.center[0], b.center[1], b.h
+                ),
                 Err(e) => e.to_string(),
             };
             println!(

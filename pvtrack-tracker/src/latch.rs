@@ -165,7 +165,10 @@ impl fmt::Display for LatchError {
             Self::NotAPerson(found) => write!(f, "no person there; nearest: {found}"),
             Self::TooFar(found) => write!(f, "no person within range; beyond it: {found}"),
             Self::Ambiguous { count, nearest } => {
-                write!(f, "{count} persons equally near the bearing; nearest: {nearest}")
+                write!(
+                    f,
+                    "{count} persons equally near the bearing; nearest: {nearest}"
+                )
             }
         }
     }
@@ -256,8 +259,9 @@ impl Corridor {
         let u = self.cos * p.x + self.sin * p.y;
         let v = -self.sin * p.x + self.cos * p.y;
         // (A return farther than the corridor reaches is not in it, whatever its height.)
-        let inside =
-            (LATCH_MIN_RANGE..=self.far).contains(&u) && v.abs() <= self.half && p.z.abs() <= self.far;
+        let inside = (LATCH_MIN_RANGE..=self.far).contains(&u)
+            && v.abs() <= self.half
+            && p.z.abs() <= self.far;
         inside.then_some(Point::new(u, v, p.z, 0.0))
     }
 
@@ -368,9 +372,11 @@ impl Latch {
             }
         }
         let in_range = |c: &&Candidate| c.found.range_m <= aim.range_m + LATCH_RANGE_SLACK;
-        let best = persons.iter().flatten().filter(in_range).fold(None, |b, c| {
-            nearer(b, c)
-        });
+        let best = persons
+            .iter()
+            .flatten()
+            .filter(in_range)
+            .fold(None, |b, c| nearer(b, c));
         let Some(best) = best else {
             let beyond = persons
                 .iter()
@@ -390,7 +396,13 @@ impl Latch {
             .flatten()
             .filter(in_range)
             .filter(near_ray)
-            .fold(best, |f, c| if c.found.range_m < f.found.range_m { c } else { f });
+            .fold(best, |f, c| {
+                if c.found.range_m < f.found.range_m {
+                    c
+                } else {
+                    f
+                }
+            });
         let beside = persons
             .iter()
             .flatten()
@@ -491,8 +503,10 @@ impl Latch {
                 head += 1;
                 let (i, j) = corridor.link_cell(&p);
                 for ci in i.saturating_sub(1)..=i + 1 {
-                    let from = points.partition_point(|q| corridor.key(q) < ci * LINK_COLUMNS + j - 1);
-                    let to = points.partition_point(|q| corridor.key(q) <= ci * LINK_COLUMNS + j + 1);
+                    let from =
+                        points.partition_point(|q| corridor.key(q) < ci * LINK_COLUMNS + j - 1);
+                    let to =
+                        points.partition_point(|q| corridor.key(q) <= ci * LINK_COLUMNS + j + 1);
                     for k in from..to {
                         let q = &mut points[k];
                         let (dx, dy) = (q.x - p.x, q.y - p.y);
@@ -563,8 +577,7 @@ fn judge(
     aim: &Aim,
 ) -> Option<Candidate> {
     let [u, v] = thing.mean;
-    if thing.count < LATCH_MIN_THING_POINTS || v.abs() > LATCH_HALF_WIDTH || u < LATCH_MIN_RANGE
-    {
+    if thing.count < LATCH_MIN_THING_POINTS || v.abs() > LATCH_HALF_WIDTH || u < LATCH_MIN_RANGE {
         return None;
     }
     let height = thing.hi[2] - ground;
@@ -608,10 +621,12 @@ fn judge(
 /// (radians from the aimed ray), metres.
 fn across_line_of_sight(points: &[Point], line_of_sight: f32) -> f32 {
     let (sin, cos) = (libm::sinf(line_of_sight), libm::cosf(line_of_sight));
-    let (lo, hi) = points.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
-        let side = -sin * p.x + cos * p.y;
-        (lo.min(side), hi.max(side))
-    });
+    let (lo, hi) = points
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+            let side = -sin * p.x + cos * p.y;
+            (lo.min(side), hi.max(side))
+        });
     (hi - lo).max(0.0)
 }
 
@@ -625,13 +640,15 @@ fn nearer<'a>(best: Option<&'a Candidate>, c: &'a Candidate) -> Option<&'a Candi
 
 /// Keeps `c` among the [`LATCH_CANDIDATES`] persons nearest the ray.
 fn keep_nearest(persons: &mut [Option<Candidate>; LATCH_CANDIDATES], c: Candidate) {
-    let slot = persons.iter_mut().fold(None::<&mut Option<Candidate>>, |worst, s| {
-        let offset = |s: &Option<Candidate>| s.map_or(f32::INFINITY, |k| k.found.offset_m);
-        match worst {
-            Some(w) if offset(w) >= offset(s) => Some(w),
-            _ => Some(s),
-        }
-    });
+    let slot = persons
+        .iter_mut()
+        .fold(None::<&mut Option<Candidate>>, |worst, s| {
+            let offset = |s: &Option<Candidate>| s.map_or(f32::INFINITY, |k| k.found.offset_m);
+            match worst {
+                Some(w) if offset(w) >= offset(s) => Some(w),
+                _ => Some(s),
+            }
+        });
     if let Some(s) = slot {
         if s.is_none_or(|k| k.found.offset_m > c.found.offset_m) {
             *s = Some(c);
@@ -719,9 +736,9 @@ impl Seek {
         match found {
             Ok(b) => Ok(b),
             Err(miss) if self.scans >= self.limit => Err(Seeking::GaveUp {
-                    scans: self.scans,
-                    last: miss,
-                }),
+                scans: self.scans,
+                last: miss,
+            }),
             Err(miss) => Err(Seeking::Looking {
                 scans: self.scans,
                 miss,
@@ -974,7 +991,12 @@ mod tests {
 
     #[test]
     fn an_aim_out_of_reach_is_refused() {
-        for (r, b) in [(0.2, 0.0), (f32::NAN, 0.0), (100.0, 0.0), (5.0, f32::INFINITY)] {
+        for (r, b) in [
+            (0.2, 0.0),
+            (f32::NAN, 0.0),
+            (100.0, 0.0),
+            (5.0, f32::INFINITY),
+        ] {
             assert_eq!(Aim::new(r, b), Err(LatchError::InvalidAim), "{r} {b}");
         }
         assert_eq!(Aim::new(5.0, 7.0).unwrap().bearing_rad(), wrap_angle(7.0));
@@ -1024,11 +1046,8 @@ mod tests {
 
     #[test]
     fn seeking_finds_the_person_when_they_step_in_and_gives_up_after_its_limit() {
-        let (mut latch, empty, someone) = (
-            Box::new(Latch::new()),
-            scan(&[]),
-            scan(&[person(3.0, 0.0)]),
-        );
+        let (mut latch, empty, someone) =
+            (Box::new(Latch::new()), scan(&[]), scan(&[person(3.0, 0.0)]));
         let mut seek = Seek::new(Aim::AHEAD, 3);
         assert_eq!(
             seek.look(&mut latch, &empty),
