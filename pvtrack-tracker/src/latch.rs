@@ -266,7 +266,7 @@ impl Corridor {
     }
 
     /// A corridor-frame (u, v) back in the LiDAR frame.
-    fn to_lidar(&self, u: f32, v: f32) -> [f32; 2] {
+    fn to_lidar(self, u: f32, v: f32) -> [f32; 2] {
         [self.cos * u - self.sin * v, self.sin * u + self.cos * v]
     }
 
@@ -507,8 +507,7 @@ impl Latch {
                         points.partition_point(|q| corridor.key(q) < ci * LINK_COLUMNS + j - 1);
                     let to =
                         points.partition_point(|q| corridor.key(q) <= ci * LINK_COLUMNS + j + 1);
-                    for k in from..to {
-                        let q = &mut points[k];
+                    for (k, q) in (from..to).zip(points[from..to].iter_mut()) {
                         let (dx, dy) = (q.x - p.x, q.y - p.y);
                         if q.intensity == UNLABELLED
                             && dx * dx + dy * dy <= r2
