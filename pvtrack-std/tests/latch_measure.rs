@@ -13,6 +13,13 @@
 //! `pvtrack eval` does; the run started ahead scores its first frame by the latched box's own
 //! overlap, and a scene where nothing was latched scores 0 on every frame.
 //!
+//! At 2ccd61b (shipped model, seeds 21–25, 35 scenes, two cores, about 3 minutes with the
+//! scenes already simulated; 25 s a scene to simulate): picked in 35 of 35; mean Success 74.1
+//! from the true box, 71.6 ahead (−2.5; per scenario −1.8 to −3.6). The box's size is most of
+//! the gap: the simulator labels people 0.55 × 0.80 m, the latch answers the measured width
+//! and KITTI's mean length (0.87 m), which caps every frame's overlap near 0.86. With KITTI's
+//! mean footprint (0.66 × 0.87 m) instead of the measured width, −5.0 (34 scenes).
+//!
 //! ```text
 //! LATCH_WORK=/tmp/latch cargo test -p pvtrack-std --test latch_measure -- --ignored --nocapture
 //! ```
