@@ -18,7 +18,9 @@
 //! from the true box, 71.6 ahead (−2.5; per scenario −1.8 to −3.6). The box's size is most of
 //! the gap: the simulator labels people 0.55 × 0.80 m, the latch answers the measured width
 //! and KITTI's mean length (0.87 m), which caps every frame's overlap near 0.86. With KITTI's
-//! mean footprint (0.66 × 0.87 m) instead of the measured width, −5.0 (34 scenes).
+//! mean footprint (0.66 × 0.87 m) instead of the measured width, −5.0 (34 scenes). With main's
+//! retrained model (cae4d22, merged at a056e77): 35 of 35; 75.1 from the true box, 72.4 ahead
+//! (−2.7; per scenario −1.1 to −4.7).
 //!
 //! ```text
 //! LATCH_WORK=/tmp/latch cargo test -p pvtrack-std --test latch_measure -- --ignored --nocapture
