@@ -90,6 +90,10 @@ pub enum Shape {
     Thin,
     /// Not person-sized otherwise: lower than a person can show at its range.
     Short,
+    /// So near the LiDAR that its band of elevations there is lower than a person's least
+    /// height ([`PRIOR_HEIGHT`]): whatever it is, one scan cannot tell it from a person (the
+    /// robot's own frame, a table the sensor stands on).
+    TooNear,
 }
 
 /// A thing found in the corridor.
@@ -145,6 +149,7 @@ impl fmt::Display for Found {
             Shape::Tall => "something taller than a person",
             Shape::Thin => "something thinner than a person",
             Shape::Short => "something lower than a person",
+            Shape::TooNear => "something too near to tell",
         };
         write!(
             f,
@@ -583,7 +588,9 @@ fn judge(
     let extent = thing.extent();
     let line_of_sight = libm::atan2f(v, u);
     let center = [u, v, 0.5 * (ground + thing.hi[2])];
-    let shape = if thing.count.saturating_mul(stride) < PRIOR_FULL_SCAN_POINTS {
+    let shape = if sight.visible_height(&center) < PRIOR_HEIGHT.0 {
+        Shape::TooNear
+    } else if thing.count.saturating_mul(stride) < PRIOR_FULL_SCAN_POINTS {
         Shape::Sparse
     } else if extent > PRIOR_LENGTH.1 + PRIOR_FOOTPRINT_SLACK {
         Shape::Wide
@@ -973,6 +980,15 @@ mod tests {
         let points = scan(&[person(2.5, 0.0), person(4.5, 0.1)]);
         let b = latch(&points, &Aim::AHEAD).unwrap();
         assert!(near([b.center[0], b.center[1]], 2.5, 0.0, 0.15), "{b:?}");
+    }
+
+    #[test]
+    fn something_nearer_than_the_band_shows_a_person_is_too_near_to_tell() {
+        // At 1.2 m the ±15° band is 0.64 m high: a person there shows no more than a box does.
+        match latch(&scan(&[person(1.2, 0.0)]), &Aim::AHEAD) {
+            Err(LatchError::NotAPerson(f)) => assert_eq!(f.shape, Shape::TooNear, "{f:?}"),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

@@ -65,7 +65,7 @@ impl Sight {
     }
 
     /// The height of the band at `center`'s horizontal range, metres.
-    fn visible_height(&self, center: &[f32; 3]) -> f32 {
+    pub(crate) fn visible_height(&self, center: &[f32; 3]) -> f32 {
         let (dx, dy) = (center[0] - self.sensor[0], center[1] - self.sensor[1]);
         libm::sqrtf(dx * dx + dy * dy) * (self.tan_high - self.tan_low)
     }
