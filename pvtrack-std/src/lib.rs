@@ -11,4 +11,5 @@ pub mod lidar;
 pub mod link;
 pub mod model;
 pub mod pcd;
+pub mod start;
 pub mod sync;

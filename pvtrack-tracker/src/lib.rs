@@ -9,6 +9,7 @@ pub mod config;
 mod error;
 mod frame;
 pub mod kalman;
+pub mod latch;
 pub mod metrics;
 pub mod network;
 pub mod pvtrack;

@@ -15,6 +15,8 @@ mod demo_cli;
 mod eval_no_odometry;
 mod eval_sim;
 mod kitti_cli;
+mod latch;
+mod latch_measure;
 mod lidar_decode_cli;
 mod link_cli;
 mod quantize_cli;
