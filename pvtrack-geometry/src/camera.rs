@@ -53,6 +53,53 @@ pub struct Rect {
 const MIN_DEPTH: f32 = 1e-3;
 
 impl Calib {
+    /// KITTI's left colour camera (1242 × 375) as calibrated for object frame 000000
+    /// (`calib/000000.txt` of the object benchmark, rounded to f32): the camera of simulated
+    /// scenes that use KITTI's, and a real calibration for tests.
+    pub fn kitti_object_000000() -> Self {
+        Self::from_rows(
+            &[
+                707.0493,
+                0.0,
+                604.0814,
+                45.75831,
+                0.0,
+                707.0493,
+                180.5066,
+                -0.3454157,
+                0.0,
+                0.0,
+                1.0,
+                0.004981016,
+            ],
+            &[
+                0.9999128,
+                0.01009263,
+                -0.008511932,
+                -0.01012729,
+                0.9999406,
+                -0.004037671,
+                0.008470675,
+                0.004123522,
+                0.9999556,
+            ],
+            &[
+                0.006927964,
+                -0.9999722,
+                -0.002757829,
+                -0.02457729,
+                -0.001162982,
+                0.002749836,
+                -0.9999955,
+                -0.06127237,
+                0.9999753,
+                0.006931141,
+                -0.001143899,
+                -0.3321029,
+            ],
+        )
+    }
+
     /// The calibration from its three matrices row-major, in the order and units a KITTI
     /// calibration file writes them: `P2` (pixels), `R0_rect`, `Tr_velo_to_cam` (rotation,
     /// then translation in metres).

@@ -9,7 +9,6 @@ use proptest::prelude::*;
 use pvtrack_geometry::config::{SEARCH_OFFSET, SEARCH_SCALE};
 use pvtrack_geometry::crop::{crop_search_region, crop_to_box_frame, points_in_box};
 use pvtrack_geometry::{wrap_angle, Box3, Calib, Point, Projection, Vec3};
-use pvtrack_testkit::kitti::OBJECT_000000;
 
 fn near(a: &Point, b: &Point, tol: f32) -> bool {
     (a.x - b.x).abs() < tol && (a.y - b.y).abs() < tol && (a.z - b.z).abs() < tol
@@ -17,12 +16,6 @@ fn near(a: &Point, b: &Point, tol: f32) -> bool {
 
 fn same_angle(a: f32, b: f32) -> bool {
     wrap_angle(a - b).abs() < 1e-4
-}
-
-/// The calibration of KITTI object frame 000000 (P2, R0_rect, Tr_velo_to_cam).
-fn kitti_calib() -> Calib {
-    let c = OBJECT_000000;
-    Calib::from_rows(&c.p2, &c.r0_rect, &c.tr_velo_to_cam)
 }
 
 /// A box in front of the car, where the camera sees it.
@@ -44,7 +37,9 @@ fn kitti_label_centre_maps_to_the_known_lidar_centre() {
     // Frame 000000's pedestrian: bottom centre (1.84, 1.47, 8.41) in camera
     // coordinates, h = 1.89, so the middle is 0.945 m higher (camera y down).
     let middle = Vec3::new(1.84, 1.47 - 0.945, 8.41);
-    let c = kitti_calib().cam_to_velo().transform_point(&middle.into());
+    let c = Calib::kitti_object_000000()
+        .cam_to_velo()
+        .transform_point(&middle.into());
     let expected = [8.754, -1.802, -0.601];
     for (got, want) in [c.x, c.y, c.z].iter().zip(expected) {
         assert!((got - want).abs() < 2e-3, "{got} vs {want}");
@@ -176,7 +171,7 @@ proptest! {
 
     #[test]
     fn projected_centre_lies_in_the_projected_box(b in box_ahead()) {
-        let calib = kitti_calib();
+        let calib = Calib::kitti_object_000000();
         let rect = calib.project_box(&b).unwrap();
         match calib.project(b.center_vec()) {
             Projection::InFront { u, v, depth } => {
@@ -194,7 +189,7 @@ proptest! {
 
     #[test]
     fn velo_cam_round_trip(p in any_point(50.0)) {
-        let calib = kitti_calib();
+        let calib = Calib::kitti_object_000000();
         let q = calib.cam_to_velo() * (calib.velo_to_cam() * nalgebra::Point3::new(p.x, p.y, p.z));
         prop_assert!(near(&Point::new(q.x, q.y, q.z, p.intensity), &p, 1e-4));
     }

@@ -297,7 +297,7 @@ pub fn owner_mask(cam: &PinholeCamera, scene: &FrameScene) -> Vec<Option<Owner>>
 /// The cameras generated scenes can carry, by the names the command line takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum CameraKind {
-    /// KITTI's left colour camera, [`kitti_calib`], 1242 × 375.
+    /// KITTI's left colour camera, [`Calib::kitti_object_000000`], 1242 × 375.
     Kitti,
     /// PandaSet's front camera, [`pandaset_calib`], 960 × 540.
     Pandaset,
@@ -315,7 +315,7 @@ impl CameraKind {
     /// The calibration (LiDAR frame → image) and the image size.
     pub fn calib_and_size(self) -> (Calib, (u32, u32)) {
         match self {
-            Self::Kitti => (kitti_calib(), crate::resim::KITTI_IMAGE_SIZE),
+            Self::Kitti => (Calib::kitti_object_000000(), crate::resim::KITTI_IMAGE_SIZE),
             Self::Pandaset => (pandaset_calib(), PANDASET_IMAGE_SIZE),
             Self::Robot => (crate::robot::camera_calib(), crate::robot::CAMERA_SIZE),
         }
@@ -324,53 +324,6 @@ impl CameraKind {
 
 /// PandaSet's front camera image size after the folder's halving.
 pub const PANDASET_IMAGE_SIZE: (u32, u32) = (960, 540);
-
-/// KITTI's left colour camera (1242 × 375) as calibrated for object frame
-/// 000000 (`calib/000000.txt` of the object benchmark): the camera of
-/// generated scenes that use KITTI's.
-pub fn kitti_calib() -> Calib {
-    Calib {
-        p2: Matrix3x4::new(
-            707.0493,
-            0.0,
-            604.0814,
-            45.75831,
-            0.0,
-            707.0493,
-            180.5066,
-            -0.3454157,
-            0.0,
-            0.0,
-            1.0,
-            0.004981016,
-        ),
-        r0_rect: Matrix3::new(
-            0.9999128,
-            0.01009263,
-            -0.008511932,
-            -0.01012729,
-            0.9999406,
-            -0.004037671,
-            0.008470675,
-            0.004123522,
-            0.9999556,
-        ),
-        tr_velo_to_cam: Matrix3x4::new(
-            0.006927964,
-            -0.9999722,
-            -0.002757829,
-            -0.02457729,
-            -0.001162982,
-            0.002749836,
-            -0.9999955,
-            -0.06127237,
-            0.9999753,
-            0.006931141,
-            -0.001143899,
-            -0.3321029,
-        ),
-    }
-}
 
 /// PandaSet's front camera as its folder's `calib/0001.txt` gives it
 /// (`../shared/data/pandaset`: the camera's real 3 × 4 projection of the
@@ -407,7 +360,7 @@ mod tests {
 
     #[test]
     fn kitti_camera_rays_invert_the_calibration() {
-        let calib = kitti_calib();
+        let calib = Calib::kitti_object_000000();
         let cam = PinholeCamera::from_kitti(&calib, 1242, 375).unwrap();
         for (x, y) in [(0, 0), (620, 180), (1241, 374), (100, 300)] {
             let ray = cam.ray(x, y);

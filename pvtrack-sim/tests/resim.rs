@@ -1,8 +1,8 @@
 //! End-to-end checks of the KITTI re-simulation on a small synthetic scene:
 //! the ego drives past a parked car while a person crosses ahead.
 
-use pvtrack_geometry::{Box3, Projection};
-use pvtrack_sim::camera::{kitti_calib, owner_mask};
+use pvtrack_geometry::{Box3, Calib, Projection};
+use pvtrack_sim::camera::owner_mask;
 use pvtrack_sim::{KittiResim, LabelledObject, ObjectClass, Owner, SceneInput};
 
 const PERSON: i32 = 7;
@@ -35,7 +35,7 @@ fn scene(frames: usize) -> SceneInput {
         })
         .collect();
     SceneInput {
-        calib: kitti_calib(),
+        calib: Calib::kitti_object_000000(),
         frames,
     }
 }

@@ -2,7 +2,6 @@
 //!
 //! - [`data`]: where the real data lives, and a test's way to skip (or, on CI, fail) when it
 //!   is missing;
-//! - [`kitti`]: a real KITTI calibration, as numbers;
 //! - [`rng`]: a seeded generator ([`SplitMix64`](rng::SplitMix64), `pvtrack-nn`'s);
 //! - [`link_noise`]: a noisy channel for robot-link frames;
 //! - [`cli`]: running a program under test and checking how it ended;
@@ -18,6 +17,5 @@
 pub mod cli;
 pub mod data;
 pub mod folders;
-pub mod kitti;
 pub mod link_noise;
 pub mod rng;
